@@ -1,0 +1,49 @@
+# Every target bootstraps what it needs: a .venv from the system Python, the
+# package in editable mode with its test extras, and the navigator in release mode.
+PYTHON ?= python3
+VENV := .venv
+PY := $(VENV)/bin/python
+STAMP := $(VENV)/.installed
+CARGO ?= cargo
+NAV_BIN := nav/target/release/orthonav
+
+.PHONY: all venv nav test test-py test-nav lint demo bench clean
+
+all: test
+
+$(STAMP): pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip
+	$(PY) -m pip install --quiet -e '.[test]'
+	touch $(STAMP)
+
+venv: $(STAMP)
+
+nav: $(NAV_BIN)
+
+$(NAV_BIN): $(shell find nav/src nav/benches -name '*.rs' 2>/dev/null) nav/Cargo.toml
+	cd nav && $(CARGO) build --release --locked 2>&1 | tail -n 3
+	@test -x $(NAV_BIN)
+
+lint: venv
+	$(PY) -m ruff check harness emulators tests
+	cd nav && $(CARGO) fmt --check
+	cd nav && $(CARGO) clippy --release --locked --all-targets -- -D warnings
+
+test-nav: nav
+	cd nav && $(CARGO) test --release --locked
+
+test-py: venv nav
+	$(PY) -m pytest -q
+
+test: lint test-nav test-py
+
+demo: venv nav
+	$(PY) -m harness.demo
+
+bench: venv nav
+	$(PY) -m pytest -q -m benchmark -s
+	cd nav && $(CARGO) bench --locked
+
+clean:
+	rm -rf $(VENV) nav/target
