@@ -1,0 +1,252 @@
+"""One clock and one single-threaded scheduler for every emulated device.
+
+Devices never read the wall clock: they read `SimClock.now` and tell the loop when their next event
+is due. The loop relates simulated time to the wall in one of three modes:
+
+- `realtime`: sleeps (in `select`) until the wall reaches the next event;
+- `accelerated`: the same, `speed` times faster;
+- `lockstep`: never sleeps for time; it jumps from event to event. A `hold` (set by the harness
+  after each horizontal scan) stops simulated time until the navigator has answered, or until a
+  wall-clock timeout that is counted as a stall.
+
+Readiness of ptys and sockets is polled with `selectors`; bytes that arrive are stamped with the
+current simulated time. Lockstep suits navigators that time themselves from sensor timestamps.
+"""
+
+from __future__ import annotations
+
+import selectors
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Protocol
+
+MODES = ("realtime", "accelerated", "lockstep")
+# While nothing is due, the loop still wakes this often (wall seconds) to poll pty hang-ups.
+IDLE_WAKE_S = 0.005
+
+
+class SimClock:
+    """Simulated time in seconds since the start of the run. Only the loop moves it."""
+
+    def __init__(self, start: float = 0.0) -> None:
+        self.now = start
+
+
+class Device(Protocol):
+    """What the loop needs from a device (an emulator, the plant, the recorder's sampler)."""
+
+    def next_event_time(self) -> float | None: ...
+
+    def advance(self, now: float) -> None: ...
+
+    def selector_events(self) -> list[tuple[int, int]]: ...
+
+    def on_ready(self, fd: int, events: int, now: float) -> None: ...
+
+    def poll_connection(self, now: float) -> None: ...
+
+
+@dataclass
+class Hold:
+    """Simulated time stands still until `released()` or the wall timeout (a stall)."""
+
+    released: Callable[[], bool]
+    timeout_s: float
+    deadline: float = 0.0
+    label: str = ""
+
+
+@dataclass
+class LoopStats:
+    iterations: int = 0
+    events: int = 0
+    holds: int = 0
+    stalls: int = 0
+    stall_times: list[float] = field(default_factory=list)
+    max_lag_s: float = 0.0  # realtime modes: how far the loop fell behind the wall
+
+
+class EventLoop:
+    def __init__(
+        self,
+        clock: SimClock | None = None,
+        mode: str = "realtime",
+        speed: float = 1.0,
+        wall: Callable[[], float] = time.monotonic,
+    ) -> None:
+        if mode not in MODES:
+            raise ValueError(f"timing mode {mode!r}: expected one of {', '.join(MODES)}")
+        if mode == "accelerated" and not speed > 0:
+            raise ValueError(f"speed {speed!r}: expected a positive factor")
+        self.clock = clock or SimClock()
+        self.mode = mode
+        self.speed = 1.0 if mode == "realtime" else speed
+        self._wall = wall
+        self._devices: list[Device] = []
+        self._hold: Hold | None = None
+        self._wall0 = wall()
+        self._sim0 = self.clock.now
+        self._sel = selectors.DefaultSelector()
+        self._registered: dict[int, tuple[int, Device]] = {}
+        self.stats = LoopStats()
+        self.on_stall: Callable[[Hold, float], None] | None = None
+
+    def add(self, device: Device) -> None:
+        self._devices.append(device)
+
+    def remove(self, device: Device) -> None:
+        self._devices.remove(device)
+
+    def hold(self, released: Callable[[], bool], timeout_s: float, label: str = "") -> None:
+        """Lockstep only: freeze simulated time until `released()` (checked as bytes arrive)."""
+        if self.mode != "lockstep":
+            return
+        self._hold = Hold(released, timeout_s, self._wall() + timeout_s, label)
+        self.stats.holds += 1
+
+    @property
+    def holding(self) -> bool:
+        return self._hold is not None
+
+    def close(self) -> None:
+        self._sel.close()
+
+    # --- one iteration ---------------------------------------------------------------------
+
+    def _next_due(self) -> float | None:
+        times = [t for d in self._devices if (t := d.next_event_time()) is not None]
+        return min(times) if times else None
+
+    def _sim_from_wall(self) -> float:
+        return self._sim0 + (self._wall() - self._wall0) * self.speed
+
+    def _sync_selector(self) -> None:
+        wanted: dict[int, tuple[int, Device]] = {}
+        for d in self._devices:
+            for fd, ev in d.selector_events():
+                wanted[fd] = (ev, d)
+        for fd in list(self._registered):
+            if fd not in wanted:
+                self._sel.unregister(fd)
+                del self._registered[fd]
+        for fd, (ev, d) in wanted.items():
+            old = self._registered.get(fd)
+            if old is None:
+                self._sel.register(fd, ev)
+            elif old[0] != ev:
+                self._sel.modify(fd, ev)
+            self._registered[fd] = (ev, d)
+
+    def run_once(self) -> None:
+        """Wait for I/O or the next event (as the mode allows), then dispatch both."""
+        self.stats.iterations += 1
+        now = self.clock.now
+        for d in self._devices:
+            d.poll_connection(now)
+        due = self._next_due()
+        self._sync_selector()
+
+        if self._hold is not None:
+            if self._hold.released():
+                self._hold = None
+            elif self._wall() >= self._hold.deadline:
+                self.stats.stalls += 1
+                self.stats.stall_times.append(now)
+                if self.on_stall is not None:
+                    self.on_stall(self._hold, now)
+                self._hold = None
+
+        if self._hold is not None:
+            timeout = min(IDLE_WAKE_S, max(0.0, self._hold.deadline - self._wall()))
+        elif self.mode == "lockstep":
+            timeout = 0.0 if due is not None else IDLE_WAKE_S
+        else:
+            wall_due = (
+                IDLE_WAKE_S if due is None else (due - self._sim_from_wall()) / self.speed
+            )
+            timeout = min(IDLE_WAKE_S, max(0.0, wall_due))
+
+        ready = self._sel.select(timeout) if self._registered else _sleep(timeout)
+        # Bytes arriving now are stamped with the simulated time they arrived at, which never
+        # passes the next due event (that event has not happened yet).
+        if self.mode == "lockstep" or self._hold is not None:
+            t_io = self.clock.now
+        else:
+            t_io = max(self.clock.now, self._sim_from_wall())
+            if due is not None:
+                t_io = min(t_io, due)
+            self.clock.now = t_io
+        for key, events in ready:
+            entry = self._registered.get(key.fd)
+            if entry is not None:
+                entry[1].on_ready(key.fd, events, t_io)
+
+        if self._hold is not None and self._hold.released():
+            self._hold = None
+        if self._hold is not None or due is None:
+            return
+        if self.mode != "lockstep":
+            wall_sim = self._sim_from_wall()
+            if wall_sim < due:
+                return
+            self.stats.max_lag_s = max(self.stats.max_lag_s, (wall_sim - due) / self.speed)
+        self.clock.now = max(self.clock.now, due)
+        self.stats.events += 1
+        for d in list(self._devices):
+            t = d.next_event_time()
+            if t is not None and t <= self.clock.now:
+                d.advance(self.clock.now)
+                if self._hold is not None:
+                    # A device asked to hold (for example a scan was just written): the others'
+                    # events at this same instant still run, in order, before time stands still.
+                    pass
+
+    def run(self, until: float | None = None, stop: Callable[[], bool] | None = None) -> None:
+        """Run until simulated time reaches `until`, or `stop()` is true."""
+        while True:
+            if stop is not None and stop():
+                return
+            if until is not None and self.clock.now >= until and not self.holding:
+                return
+            self.run_once()
+
+    def resync_wall(self) -> None:
+        """Re-anchor wall and simulated time (after a pause, or when starting to pace)."""
+        self._wall0 = self._wall()
+        self._sim0 = self.clock.now
+
+
+def _sleep(timeout: float) -> list:
+    if timeout > 0:
+        time.sleep(timeout)
+    return []
+
+
+class Periodic:
+    """A device that calls `fn(now)` every `period` seconds of simulated time, from `start`."""
+
+    def __init__(self, period: float, fn: Callable[[float], None], start: float = 0.0) -> None:
+        self.period = period
+        self.fn = fn
+        self._n = 0
+        self._start = start
+
+    def next_event_time(self) -> float | None:
+        # Computed from a counter, not by adding periods, so the phase never drifts.
+        return self._start + self._n * self.period
+
+    def advance(self, now: float) -> None:
+        while self.next_event_time() <= now + 1e-12:
+            t = self.next_event_time()
+            self._n += 1
+            self.fn(t)
+
+    def selector_events(self) -> list[tuple[int, int]]:
+        return []
+
+    def on_ready(self, fd: int, events: int, now: float) -> None:
+        pass
+
+    def poll_connection(self, now: float) -> None:
+        pass

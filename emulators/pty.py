@@ -1,0 +1,256 @@
+"""A serial device on a pseudo-terminal: the emulator holds the master, a client opens the slave.
+
+Why each piece is here (measured on Linux, see SCIP_NOTES section 7.3):
+- the slave is set raw at once, before any client opens it, or the line discipline echoes our own
+  output back to us and turns a client's LF into CRLF;
+- the emulator never keeps a slave fd open, so poll(master) reports POLLHUP exactly while no
+  client has the port open: that is how a client opening and closing is seen;
+- a real device drops what the host does not read, so output goes through a bounded queue that
+  drops whole writes beyond its limit and counts the bytes, and nothing is queued while no client
+  is connected (stale scans must not reach the next client);
+- RS-232 links can be paced at a baud rate (10 bits per byte); USB CDC-ACM devices are not.
+
+Time: the port never reads the wall clock. Pacing uses the simulated time passed to `write` and
+`advance`; the event loop decides how simulated time relates to the wall.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import errno
+import os
+import select
+import selectors
+import tty
+from collections import deque
+from collections.abc import Callable
+from pathlib import Path
+
+BITS_PER_BYTE = 10  # start bit, 8 data bits, stop bit
+PACED_BURST = 64  # bytes per burst on a paced link
+
+
+class PtyPort:
+    """One emulated serial port. Not thread safe: driven by one event loop."""
+
+    def __init__(
+        self,
+        link: str | os.PathLike[str] | None = None,
+        *,
+        out_limit: int = 65536,
+        baud: int | None = None,
+        on_bytes: Callable[[bytes, float], None] | None = None,
+        on_connect: Callable[[float], None] | None = None,
+        on_disconnect: Callable[[float], None] | None = None,
+        tap: Callable[[str, bytes, float], None] | None = None,
+    ) -> None:
+        self.link = Path(link) if link is not None else None
+        self.out_limit = out_limit
+        self.baud = baud
+        self.on_bytes = on_bytes
+        self.on_connect = on_connect
+        self.on_disconnect = on_disconnect
+        self.tap = tap  # sees every byte each way: ("rx" | "tx", bytes, sim time)
+        self.dropped_bytes = 0
+        self.tx_bytes = 0
+        self.rx_bytes = 0
+        self.connects = 0
+        self.connected = False
+        self._queue: deque[bytes] = deque()
+        self._queued = 0
+        self._paced_until = 0.0  # sim time when the line is free again (paced links)
+        self._master: int | None = None
+        self.slave_path = ""
+        self._open_pty()
+
+    # --- lifecycle -------------------------------------------------------------------------
+
+    def _open_pty(self) -> None:
+        master, slave = os.openpty()
+        try:
+            tty.setraw(slave)
+            self.slave_path = os.ttyname(slave)
+        finally:
+            os.close(slave)  # keep no slave fd, so POLLHUP means "no client"
+        os.set_blocking(master, False)
+        self._master = master
+        self.connected = False
+        if self.link is not None:
+            self._point_link()
+
+    def _point_link(self) -> None:
+        assert self.link is not None
+        self.link.parent.mkdir(parents=True, exist_ok=True)
+        tmp = self.link.with_name(f".{self.link.name}.{os.getpid()}.tmp")
+        with contextlib.suppress(FileNotFoundError):
+            tmp.unlink()
+        tmp.symlink_to(self.slave_path)
+        os.replace(tmp, self.link)  # atomic: a client never sees a missing or half-made link
+
+    @property
+    def path(self) -> str:
+        """The path a client should open: the stable link if there is one, else the slave."""
+        return str(self.link) if self.link is not None else self.slave_path
+
+    @property
+    def is_open(self) -> bool:
+        return self._master is not None
+
+    def close(self) -> None:
+        """Close the master (a client sees EIO / hang-up) and remove the link if it is ours."""
+        if self._master is not None:
+            os.close(self._master)
+            self._master = None
+        self._drop_queue()
+        self.connected = False
+        if self.link is not None:
+            with contextlib.suppress(FileNotFoundError):
+                if os.readlink(self.link) == self.slave_path:
+                    self.link.unlink()
+
+    def unplug(self, now: float) -> None:
+        """Like pulling the USB cable: the device node and the link disappear."""
+        was = self.connected
+        self.close()
+        if was and self.on_disconnect is not None:
+            self.on_disconnect(now)
+
+    def replug(self) -> None:
+        """Re-enumeration: a new pty appears at the same stable link."""
+        if self._master is None:
+            self._open_pty()
+
+    def __enter__(self) -> PtyPort:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    # --- connection state ------------------------------------------------------------------
+
+    def poll_connection(self, now: float) -> None:
+        """Check POLLHUP on the master and report a client arriving or leaving."""
+        if self._master is None:
+            return
+        p = select.poll()
+        p.register(self._master, select.POLLIN | select.POLLHUP)
+        revents = 0
+        for _fd, ev in p.poll(0):
+            revents |= ev
+        if revents & select.POLLIN:
+            self._read_available(now)  # a client's last bytes before it hung up still count
+        hung_up = bool(revents & select.POLLHUP)
+        if not hung_up and not self.connected:
+            self.connected = True
+            self.connects += 1
+            if self.on_connect is not None:
+                self.on_connect(now)
+        elif hung_up and self.connected:
+            self.connected = False
+            self._drop_queue()
+            if self.on_disconnect is not None:
+                self.on_disconnect(now)
+
+    # --- data --------------------------------------------------------------------------------
+
+    def write(self, data: bytes, now: float) -> bool:
+        """Queue bytes for the client. Dropped (and counted) if no client or the queue is full."""
+        if not data:
+            return True
+        if self._master is None or not self.connected:
+            self.dropped_bytes += len(data)
+            return False
+        if self._queued + len(data) > self.out_limit:
+            self.dropped_bytes += len(data)
+            return False
+        self._queue.append(data)
+        self._queued += len(data)
+        self._flush(now)
+        return True
+
+    def _drop_queue(self) -> None:
+        self._queue.clear()
+        self._queued = 0
+
+    @property
+    def queued_bytes(self) -> int:
+        return self._queued
+
+    def _flush(self, now: float) -> None:
+        if self._master is None:
+            return
+        while self._queue:
+            chunk = self._queue[0]
+            if self.baud:
+                # Paced: one burst of at most PACED_BURST bytes, then the line is busy for as long
+                # as those bytes take at 10 bits per byte.
+                if now < self._paced_until:
+                    return
+                chunk = chunk[:PACED_BURST]
+            try:
+                n = os.write(self._master, chunk)
+            except BlockingIOError:
+                return
+            except OSError as e:
+                if e.errno in (errno.EIO, errno.EAGAIN):
+                    return
+                raise
+            if self.tap is not None:
+                self.tap("tx", chunk[:n], now)
+            self.tx_bytes += n
+            self._queued -= n
+            if self.baud:
+                self._paced_until = now + n * BITS_PER_BYTE / self.baud
+            if n < len(self._queue[0]):
+                self._queue[0] = self._queue[0][n:]
+                if not self.baud:
+                    return
+            else:
+                self._queue.popleft()
+
+    def _read_available(self, now: float) -> None:
+        if self._master is None:
+            return
+        while True:
+            try:
+                data = os.read(self._master, 65536)
+            except BlockingIOError:
+                return
+            except OSError as e:
+                if e.errno == errno.EIO:  # no client: nothing to read
+                    return
+                raise
+            if not data:
+                return
+            self.rx_bytes += len(data)
+            if self.tap is not None:
+                self.tap("rx", data, now)
+            if self.on_bytes is not None:
+                self.on_bytes(data, now)
+
+    # --- event-loop interface -----------------------------------------------------------------
+
+    def next_event_time(self) -> float | None:
+        """When a paced queue can send more; None when nothing waits on simulated time."""
+        if self._queue and self.baud:
+            return self._paced_until
+        return None
+
+    def advance(self, now: float) -> None:
+        self._flush(now)
+
+    def selector_events(self) -> list[tuple[int, int]]:
+        """File descriptors to watch. Only while a client is connected: a master without a client
+        is always readable (EIO) and would spin the loop; hang-ups are polled instead."""
+        if self._master is None or not self.connected:
+            return []
+        events = selectors.EVENT_READ
+        if self._queue and not self.baud:
+            events |= selectors.EVENT_WRITE
+        return [(self._master, events)]
+
+    def on_ready(self, fd: int, events: int, now: float) -> None:
+        if events & selectors.EVENT_READ:
+            self._read_available(now)
+        if events & selectors.EVENT_WRITE:
+            self._flush(now)
