@@ -1,0 +1,163 @@
+"""From what a run produced to metrics and a verdict: one line per criterion, measured against its
+bound, passed or failed. Data flows in one way: the run hands over its evidence, the judge returns
+numbers and lines, the report writes them down."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+from harness import metrics as m
+from harness.trajectory import Trajectory
+
+
+@dataclass
+class Evidence:
+    """What a run leaves for the judge. All poses in the navigator's map frame."""
+
+    truth: Trajectory
+    estimate: Trajectory
+    mission_path: np.ndarray  # (M, 3): start, take-off point, waypoints
+    alpha_rad: float
+    flight_start: float | None = None  # first time the vehicle left the ground
+    landed: bool = False
+    disarmed: bool = False
+    collisions: list[dict] = field(default_factory=list)
+    stalls: int = 0
+    bytes_dropped: dict[str, int] = field(default_factory=dict)
+    frames_dropped: int = 0
+    bad_frames: int = 0
+    nav_exit: int | None = None
+    end_reason: str = ""
+    sim_time_s: float = 0.0
+    estimate_only: bool = False
+
+
+@dataclass
+class Line:
+    criterion: str
+    measured: float | bool | str
+    bound: str
+    passed: bool
+    detail: str = ""
+
+
+@dataclass
+class Verdict:
+    lines: list[Line]
+    metrics: dict
+
+    @property
+    def passed(self) -> bool:
+        return all(line.passed for line in self.lines)
+
+    def failures(self) -> list[Line]:
+        return [line for line in self.lines if not line.passed]
+
+    def to_dict(self) -> dict:
+        return {"passed": self.passed, "lines": [asdict(x) for x in self.lines], "metrics": self.metrics}
+
+
+def compute_metrics(ev: Evidence) -> dict:
+    ate_rmse, ate_max = m.ate(ev.truth, ev.estimate, align_origin=True)
+    ate_map_rmse, ate_map_max = m.ate(ev.truth, ev.estimate, align_origin=False)
+    t_h, h_err = m.heading_errors(ev.truth, ev.estimate, align_origin=False)
+    alias = m.find_aliasing(t_h, h_err, ev.alpha_rad)
+    out: dict = {
+        "ate_rmse_m": ate_rmse,
+        "ate_max_m": ate_max,
+        "ate_map_rmse_m": ate_map_rmse,
+        "ate_map_max_m": ate_map_max,
+        "heading_rmse_deg": math.degrees(m.rms(h_err)),
+        "heading_max_deg": math.degrees(float(np.max(np.abs(h_err)))) if len(h_err) else math.inf,
+        "aliasing": None if alias is None else {"t_s": alias.t, "multiple_of_alpha": alias.multiple},
+        "estimates": len(ev.estimate),
+        "truth_samples": len(ev.truth),
+        "path_length_m": ev.truth.path_length(),
+        "sim_time_s": ev.sim_time_s,
+        "landed": ev.landed,
+        "disarmed": ev.disarmed,
+        "collisions": ev.collisions,
+        "stalls": ev.stalls,
+        "bytes_dropped": ev.bytes_dropped,
+        "frames_dropped": ev.frames_dropped,
+        "bad_mavlink_frames": ev.bad_frames,
+        "nav_exit": ev.nav_exit,
+        "end_reason": ev.end_reason,
+    }
+    # Height and tracking only count in flight: on the ground the estimate is trivially right.
+    flying = ev.truth.xyz[:, 2] > 0.3 if len(ev.truth) else np.zeros(0, bool)
+    if len(ev.estimate) and np.any(flying):
+        t_fly = ev.truth.t[flying]
+        t_fly = t_fly[(t_fly >= ev.estimate.t[0]) & (t_fly <= ev.estimate.t[-1])]
+        est_xyz, _ = ev.estimate.at(t_fly)
+        true_xyz, _ = ev.truth.at(t_fly)
+        out["height_rmse_m"] = m.rms(est_xyz[:, 2] - true_xyz[:, 2])
+    else:
+        out["height_rmse_m"] = math.inf
+    if len(ev.mission_path) and np.any(flying):
+        xt = m.cross_track(ev.truth.xyz[flying], ev.mission_path)
+        out["tracking_rmse_m"] = m.rms(xt)
+        out["tracking_max_m"] = float(np.max(xt))
+    else:
+        out["tracking_rmse_m"] = math.inf
+        out["tracking_max_m"] = math.inf
+    wps = ev.mission_path[2:] if len(ev.mission_path) > 2 else ev.mission_path
+    out["waypoints_total"] = len(wps)
+    out["waypoints_reached"] = m.waypoints_reached(ev.truth, wps, radius=0.5)
+    return out
+
+
+# Criterion name -> (metric key, comparison). Bounds come from the scenario's [criteria].
+_UPPER = {
+    "ate_rmse_m": "ate_rmse_m",
+    "ate_max_m": "ate_max_m",
+    "heading_rmse_deg": "heading_rmse_deg",
+    "heading_max_deg": "heading_max_deg",
+    "height_rmse_m": "height_rmse_m",
+    "tracking_rmse_m": "tracking_rmse_m",
+    "tracking_max_m": "tracking_max_m",
+    "max_stalls": "stalls",
+}
+
+
+def judge(ev: Evidence, criteria: dict) -> Verdict:
+    met = compute_metrics(ev)
+    lines: list[Line] = []
+    for name, bound in criteria.items():
+        if name in _UPPER:
+            value = met[_UPPER[name]]
+            ok = bool(value <= bound)
+            lines.append(Line(name, round(float(value), 4), f"<= {bound}", ok))
+        elif name == "no_collision" and bound:
+            hits = met["collisions"]
+            what = "; ".join(f"{c.get('what')} at t={c.get('t', 0):.2f}s" for c in hits)
+            lines.append(Line(name, len(hits), "== 0", not hits, what))
+        elif name == "must_land" and bound:
+            ok = bool(met["landed"] and met["disarmed"])
+            lines.append(Line(name, f"landed={met['landed']} disarmed={met['disarmed']}", "both", ok))
+        elif name == "must_complete" and bound:
+            n, total = met["waypoints_reached"], met["waypoints_total"]
+            lines.append(Line(name, f"{n}/{total}", f"{total}/{total}", n == total))
+        elif name == "no_aliasing" and bound:
+            a = met["aliasing"]
+            detail = "" if a is None else f"heading off by {a['multiple_of_alpha']} x alpha from t={a['t_s']:.2f}s"
+            lines.append(Line(name, "none" if a is None else "aliased", "none", a is None, detail))
+        elif name == "expect_aliasing" and bound:
+            a = met["aliasing"]
+            detail = "" if a is None else f"heading off by {a['multiple_of_alpha']} x alpha from t={a['t_s']:.2f}s"
+            lines.append(Line(name, "none" if a is None else "aliased", "aliased", a is not None, detail))
+        elif name in ("no_collision", "must_land", "must_complete", "no_aliasing", "expect_aliasing"):
+            continue  # a false flag asks for nothing
+        else:
+            raise KeyError(f"unknown criterion {name!r}")
+    if ev.nav_exit not in (None, 0):
+        lines.append(Line("navigator_exit", ev.nav_exit, "== 0", False, ev.end_reason))
+    if len(ev.estimate) == 0:
+        lines.append(Line("estimates", 0, "> 0", False, "the navigator sent no VISION_POSITION_ESTIMATE"))
+    return Verdict(lines, met)
+
+
+KNOWN_CRITERIA = set(_UPPER) | {"no_collision", "must_land", "must_complete", "no_aliasing", "expect_aliasing"}

@@ -1,0 +1,174 @@
+"""One MCAP file per run, with Foxglove's published schemas where one fits.
+
+Channels: laser scans (foxglove.LaserScan), true and estimated poses (foxglove.PoseInFrame) and
+their transforms (foxglove.FrameTransform, so Foxglove's 3-D panel places scans in the world),
+the floor plan (foxglove.SceneUpdate), setpoints and fault events and the verdict (JSON), text
+from the navigator and the autopilot (foxglove.Log), and the raw bytes each way on every serial
+and UDP link (schemaless, `application/octet-stream`), which is what `hil replay` re-feeds.
+
+Log times are simulated time in nanoseconds: a run is deterministic and so is its recording.
+`finish()` is idempotent and called from the run's cleanup, so the file is finalized even when
+the run fails or is interrupted.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+from foxglove_schemas_protobuf.Color_pb2 import Color
+from foxglove_schemas_protobuf.CubePrimitive_pb2 import CubePrimitive
+from foxglove_schemas_protobuf.FrameTransform_pb2 import FrameTransform
+from foxglove_schemas_protobuf.LaserScan_pb2 import LaserScan
+from foxglove_schemas_protobuf.Log_pb2 import Log
+from foxglove_schemas_protobuf.Pose_pb2 import Pose
+from foxglove_schemas_protobuf.PoseInFrame_pb2 import PoseInFrame
+from foxglove_schemas_protobuf.Quaternion_pb2 import Quaternion
+from foxglove_schemas_protobuf.SceneEntity_pb2 import SceneEntity
+from foxglove_schemas_protobuf.SceneUpdate_pb2 import SceneUpdate
+from foxglove_schemas_protobuf.Vector3_pb2 import Vector3
+from mcap.writer import CompressionType, Writer
+from mcap_protobuf.schema import register_schema
+
+RAW_ENCODING = "application/octet-stream"
+
+
+def ns(t: float) -> int:
+    return max(0, int(round(t * 1e9)))
+
+
+def _quat(roll: float, pitch: float, yaw: float) -> Quaternion:
+    cr, sr = math.cos(roll / 2), math.sin(roll / 2)
+    cp, sp = math.cos(pitch / 2), math.sin(pitch / 2)
+    cy, sy = math.cos(yaw / 2), math.sin(yaw / 2)
+    return Quaternion(
+        w=cr * cp * cy + sr * sp * sy,
+        x=sr * cp * cy - cr * sp * sy,
+        y=cr * sp * cy + sr * cp * sy,
+        z=cr * cp * sy - sr * sp * cy,
+    )
+
+
+class Recorder:
+    def __init__(self, path: str | Path, metadata: dict[str, dict[str, str]] | None = None) -> None:
+        self.path = Path(path)
+        self._f = open(self.path, "wb")
+        self._w = Writer(self._f, compression=CompressionType.ZSTD)
+        self._w.start(profile="", library="orthonav-hil")
+        self._schemas: dict[str, int] = {}
+        self._channels: dict[str, int] = {}
+        self._seq: dict[str, int] = {}
+        self._finished = False
+        self.messages = 0
+        for name, data in (metadata or {}).items():
+            self._w.add_metadata(name, data)
+
+    # --- channels ----------------------------------------------------------------------------
+
+    def _proto_channel(self, topic: str, msg: object) -> int:
+        ch = self._channels.get(topic)
+        if ch is None:
+            name = type(msg).DESCRIPTOR.full_name
+            sid = self._schemas.get(name)
+            if sid is None:
+                sid = register_schema(self._w, type(msg))
+                self._schemas[name] = sid
+            ch = self._w.register_channel(topic=topic, message_encoding="protobuf", schema_id=sid)
+            self._channels[topic] = ch
+        return ch
+
+    def _plain_channel(self, topic: str, encoding: str) -> int:
+        ch = self._channels.get(topic)
+        if ch is None:
+            ch = self._w.register_channel(topic=topic, message_encoding=encoding, schema_id=0)
+            self._channels[topic] = ch
+        return ch
+
+    def _add(self, ch: int, topic: str, t: float, data: bytes) -> None:
+        if self._finished:
+            return
+        seq = self._seq.get(topic, 0)
+        self._seq[topic] = seq + 1
+        self._w.add_message(ch, log_time=ns(t), publish_time=ns(t), data=data, sequence=seq)
+        self.messages += 1
+
+    def proto(self, topic: str, t: float, msg: object) -> None:
+        self._add(self._proto_channel(topic, msg), topic, t, msg.SerializeToString())
+
+    def json(self, topic: str, t: float, doc: dict) -> None:
+        self._add(self._plain_channel(topic, "json"), topic, t, json.dumps(doc).encode())
+
+    def raw(self, link: str, direction: str, t: float, data: bytes) -> None:
+        """Bytes on a link, `direction` "rx" (into the device) or "tx" (out of the device)."""
+        topic = f"/raw/{link}/{direction}"
+        self._add(self._plain_channel(topic, RAW_ENCODING), topic, t, bytes(data))
+
+    # --- domain messages ------------------------------------------------------------------------
+
+    def laser_scan(
+        self,
+        topic: str,
+        t: float,
+        frame_id: str,
+        start_angle: float,
+        end_angle: float,
+        ranges: list[float],
+    ) -> None:
+        msg = LaserScan(frame_id=frame_id, start_angle=start_angle, end_angle=end_angle)
+        msg.timestamp.FromNanoseconds(ns(t))
+        msg.pose.orientation.w = 1.0
+        msg.ranges.extend(ranges)
+        self.proto(topic, t, msg)
+
+    def pose(self, topic: str, t: float, frame_id: str, xyz: tuple, rpy: tuple) -> None:
+        msg = PoseInFrame(
+            frame_id=frame_id,
+            pose=Pose(position=Vector3(x=xyz[0], y=xyz[1], z=xyz[2]), orientation=_quat(*rpy)),
+        )
+        msg.timestamp.FromNanoseconds(ns(t))
+        self.proto(topic, t, msg)
+
+    def transform(self, t: float, parent: str, child: str, xyz: tuple, rpy: tuple) -> None:
+        msg = FrameTransform(
+            parent_frame_id=parent,
+            child_frame_id=child,
+            translation=Vector3(x=xyz[0], y=xyz[1], z=xyz[2]),
+            rotation=_quat(*rpy),
+        )
+        msg.timestamp.FromNanoseconds(ns(t))
+        self.proto("/tf", t, msg)
+
+    def floor_plan(self, t: float, boxes: list[tuple[tuple, tuple, float, tuple]]) -> None:
+        """The world as cubes: (centre xyz, size xyz, yaw, rgba) each."""
+        entity = SceneEntity(id="floor_plan", frame_id="world")
+        entity.timestamp.FromNanoseconds(ns(t))
+        for centre, size, yaw, rgba in boxes:
+            entity.cubes.append(
+                CubePrimitive(
+                    pose=Pose(position=Vector3(x=centre[0], y=centre[1], z=centre[2]), orientation=_quat(0, 0, yaw)),
+                    size=Vector3(x=size[0], y=size[1], z=size[2]),
+                    color=Color(r=rgba[0], g=rgba[1], b=rgba[2], a=rgba[3]),
+                )
+            )
+        self.proto("/world", t, SceneUpdate(entities=[entity]))
+
+    def log(self, t: float, name: str, text: str, level: int = Log.INFO) -> None:
+        msg = Log(level=level, message=text, name=name)
+        msg.timestamp.FromNanoseconds(ns(t))
+        self.proto("/log", t, msg)
+
+    def finish(self) -> None:
+        if self._finished:
+            return
+        self._finished = True
+        try:
+            self._w.finish()
+        finally:
+            self._f.close()
+
+    def __enter__(self) -> Recorder:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.finish()
