@@ -1,0 +1,295 @@
+"""The rig: a scenario's world, vehicle, clock, scanners and autopilot stub, wired together.
+
+It builds the devices from the scenario, taps every link into the recorder, holds simulated time
+after each horizontal scan in lockstep until the navigator answers, samples the truth, watches for
+collisions, and at the end hands the judge its evidence. It knows nothing of processes.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+from pymavlink.dialects.v20 import common as mavlink
+
+from emulators.loop import EventLoop, Periodic, SimClock
+from emulators.pixhawk.stub import PixhawkStub
+from emulators.pixhawk.vehicle import AirframeParams, Vehicle
+from emulators.scip.device import ScipDevice
+from harness.faults import FaultSchedule
+from harness.frames import scenario_map_frame
+from harness.judge import Evidence
+from harness.raycast import ScannerView
+from harness.record import Recorder
+from harness.scenario import Scenario
+from harness.trajectory import Trajectory
+
+TRUTH_RATE_HZ = 50.0
+# Landing on the floor faster than this is a crash, slower is a landing.
+CRASH_SINK_MPS = 1.5
+# The reconstructed map keeps every n-th scan and every m-th beam (the picture, not the score).
+MAP_SCAN_EVERY, MAP_BEAM_EVERY = 8, 3
+
+
+def _seed(base: int, name: str) -> int:
+    """A per-device seed derived from the run's seed, stable across runs and Python versions."""
+    return (base * 1000003 + sum((i + 1) * ord(c) for i, c in enumerate(name))) % (2**31)
+
+
+class Rig:
+    def __init__(
+        self,
+        sc: Scenario,
+        *,
+        seed: int,
+        mode: str,
+        speed: float,
+        link_dir: Path,
+        recorder: Recorder,
+        stall_timeout_s: float,
+        gcs: str | None = None,
+        position_source: str = "vision",
+    ) -> None:
+        self.sc = sc
+        self.rec = recorder
+        self.frame = scenario_map_frame(sc)
+        self.alpha = math.radians(sc.navigator.alpha_deg)
+        self.stall_timeout_s = stall_timeout_s
+        self.clock = SimClock()
+        self.loop = EventLoop(self.clock, mode=mode, speed=speed)
+        self.loop.on_stall = lambda hold, now: self.rec.log(now, "harness", f"lockstep stall: {hold.label}")
+        self.crash: dict | None = None
+        self.truth_rows: list[tuple[float, float, float, float, float]] = []
+        self.est_rows: list[tuple[float, float, float, float, float]] = []
+        self.flight_start: float | None = None
+        self._answers = 0
+        self._answers_seen = 0
+        self._setpoints = 0
+        self._scan_count = 0
+        self._last_scan_xy: np.ndarray | None = None
+        self._map_points: list[np.ndarray] = []
+        self._closed = False
+
+        a = sc.airframe
+        params = AirframeParams(
+            tilt_tau_s=a.tilt_time_constant_s,
+            tilt_max_rad=math.radians(a.tilt_limit_deg),
+            yaw_rate_max=math.radians(a.yaw_rate_limit_deg_s),
+            drag_per_s=a.drag_per_s,
+        )
+        start = sc.start
+        self.vehicle = Vehicle(
+            start=(start.x, start.y, sc.world.floor_m, math.radians(start.yaw_deg)),
+            params=params,
+            seed=_seed(seed, "vehicle"),
+            collision=self._collision,
+        )
+        self.vehicle.ground_z = sc.world.floor_m
+        self.vehicle.on_crash = self._on_crash
+        self.stub = PixhawkStub(
+            self.vehicle,
+            companion=f"serial:{link_dir / 'ttyS1'}",
+            gcs=gcs,
+            position_source=position_source,
+            on_companion_message=self._on_nav_message,
+            tap=self._tap_mavlink,
+            seed=_seed(seed, "stub"),
+        )
+        self.stub.attach(self.loop)
+        self.mavlink_path = self.stub.links[0].link.path
+
+        self.lidar_h = ScipDevice(
+            sc.devices.lidar_h.model,
+            self.clock,
+            link=link_dir / "ttyACM0",
+            source=ScannerView(sc.world, a.lidar_h, self.vehicle.pose_at),
+            seed=_seed(seed, "lidar_h"),
+            on_scan_written=self._on_scan_h,
+        )
+        self.lidar_v = ScipDevice(
+            sc.devices.lidar_v.model,
+            self.clock,
+            link=link_dir / "ttyACM1",
+            source=ScannerView(sc.world, a.lidar_v, self.vehicle.pose_at),
+            seed=_seed(seed, "lidar_v"),
+            on_scan_written=self._on_scan_v,
+        )
+        self.lidar_h.port.tap = lambda d, b, t: self.rec.raw("lidar_h", d, t, b)
+        self.lidar_v.port.tap = lambda d, b, t: self.rec.raw("lidar_v", d, t, b)
+        # The vertical scanner before the horizontal one: at a shared instant its scan is written
+        # first, so when the navigator has a horizontal scan complete, everything older is there.
+        self.loop.add(self.lidar_v)
+        self.loop.add(self.lidar_h)
+        self.lidar_h_path = str(self.lidar_h.port.path)
+        self.lidar_v_path = str(self.lidar_v.port.path)
+        self.faults = FaultSchedule(sc.faults, self, seed)
+        self.loop.add(self.faults)
+        self.loop.add(Periodic(1.0 / TRUTH_RATE_HZ, self._sample))
+        self._record_world()
+
+    # --- hooks ---------------------------------------------------------------------------------
+
+    def _tap_mavlink(self, direction: str, data: bytes, now: float) -> None:
+        self.rec.raw("mavlink", direction, now, data)
+
+    def _collision(self, pos: np.ndarray) -> str | None:
+        a = self.sc.airframe
+        hit = self.sc.world.collision(pos, a.collision_radius_m, a.collision_height_m)
+        if hit is None:
+            return None
+        if hit.kind == "floor" and self.vehicle.state.vel[2] > -CRASH_SINK_MPS:
+            return None  # a landing, not a crash
+        return str(hit)
+
+    def _on_crash(self, what: str, t: float) -> None:
+        if self.crash is None:
+            p = self.vehicle.state.pos
+            self.crash = {"t": t, "what": what, "x": float(p[0]), "y": float(p[1]), "z": float(p[2])}
+            self.rec.json("/events", t, {"event": "crash", **self.crash})
+
+    def _on_nav_message(self, msg: mavlink.MAVLink_message, now: float) -> None:
+        kind = msg.get_type()
+        if kind == "VISION_POSITION_ESTIMATE":
+            # NED-style map frame at the MAVLink boundary (CONTRACT.md): back to the map frame.
+            x, y, z, yaw = msg.x, -msg.y, -msg.z, -msg.yaw
+            self.est_rows.append((now, x, y, z, yaw))
+            self._answers += 1
+            w = self.frame.map_to_world(np.array([x, y, z]))
+            self.rec.pose("/estimate/pose", now, "world", tuple(w), (0.0, 0.0, float(self.frame.yaw_map_to_world(yaw))))
+            if self._last_scan_xy is not None:
+                c, s = math.cos(yaw), math.sin(yaw)
+                p = self._last_scan_xy
+                self._map_points.append(np.column_stack([x + c * p[:, 0] - s * p[:, 1], y + s * p[:, 0] + c * p[:, 1]]))
+                self._last_scan_xy = None
+        elif kind == "SET_POSITION_TARGET_LOCAL_NED":
+            self._setpoints += 1
+            self.rec.json("/setpoint", now, {
+                "type_mask": msg.type_mask, "frame": msg.coordinate_frame,
+                "x": msg.x, "y": msg.y, "z": msg.z, "vx": msg.vx, "vy": msg.vy, "vz": msg.vz,
+                "afx": msg.afx, "afy": msg.afy, "afz": msg.afz, "yaw": msg.yaw, "yaw_rate": msg.yaw_rate,
+            })
+        elif kind == "STATUSTEXT":
+            self.rec.log(now, "navigator", msg.text)
+
+    def _scan_ranges(self, dev: ScipDevice) -> tuple[np.ndarray, np.ndarray] | None:
+        """Ranges in metres (inf for error codes) and angles of the revolution just sent."""
+        last = dev.sampler.last
+        if last is None:
+            return None
+        dist = last[0].astype(float)
+        m = dev.model
+        steps = np.arange(len(dist))
+        keep = (steps >= m.amin) & (steps <= m.amax)
+        r = np.where(dist[keep] >= m.dmin, dist[keep] / 1000.0, np.inf)
+        ang = (steps[keep] - m.afrt) * (2 * math.pi / m.ares)
+        return r, ang
+
+    def _on_scan_h(self, dev: ScipDevice, now: float) -> None:
+        self._scan_count += 1
+        got = self._scan_ranges(dev)
+        if got is not None:
+            r, ang = got
+            self.rec.laser_scan("/lidar_h/scan", now, "lidar_h", float(ang[0]), float(ang[-1]),
+                                np.where(np.isfinite(r), r, 0.0).tolist())
+            if self._scan_count % MAP_SCAN_EVERY == 0:
+                ok = np.isfinite(r)[::MAP_BEAM_EVERY]
+                rr, aa = r[::MAP_BEAM_EVERY][ok], ang[::MAP_BEAM_EVERY][ok]
+                self._last_scan_xy = np.column_stack([rr * np.cos(aa), rr * np.sin(aa)])
+        n0, s0 = self._answers, self._setpoints
+        # Lockstep: simulated time stands still until the navigator answers this scan with its
+        # estimate, and with a setpoint too once it has started sending them.
+        self.loop.hold(
+            lambda: self._answers > n0 and (self._setpoints == 0 or self._setpoints > s0),
+            self.stall_timeout_s,
+            f"scan {self._scan_count} at t={now:.3f}s",
+        )
+
+    def _on_scan_v(self, dev: ScipDevice, now: float) -> None:
+        got = self._scan_ranges(dev)
+        if got is not None:
+            r, ang = got
+            self.rec.laser_scan("/lidar_v/scan", now, "lidar_v", float(ang[0]), float(ang[-1]),
+                                np.where(np.isfinite(r), r, 0.0).tolist())
+
+    def _sample(self, now: float) -> None:
+        p = self.vehicle.pose()
+        m = self.frame.world_to_map(p[:3])
+        yaw_m = float(self.frame.yaw_world_to_map(p[5]))
+        self.truth_rows.append((now, float(m[0]), float(m[1]), float(m[2]), yaw_m))
+        if self.flight_start is None and p[2] - self.sc.world.floor_m > 0.3:
+            self.flight_start = now
+        self.rec.pose("/truth/pose", now, "world", tuple(p[:3]), tuple(p[3:]))
+        self.rec.transform(now, "world", "base_link", tuple(p[:3]), tuple(p[3:]))
+
+    def _record_world(self) -> None:
+        colours = {0: (0.2, 0.2, 0.2, 0.9), 1: (0.5, 0.25, 0.6, 0.9), 2: (0.25, 0.65, 0.85, 0.35)}
+        boxes = []
+        for w in self.sc.world.walls:
+            (x0, y0), (x1, y1) = w.p0, w.p1
+            length = math.hypot(x1 - x0, y1 - y0)
+            zc, h = (w.bottom_m + w.top_m) / 2, w.top_m - w.bottom_m
+            boxes.append((((x0 + x1) / 2, (y0 + y1) / 2, zc), (length, 0.05, h),
+                          math.atan2(y1 - y0, x1 - x0), colours.get(int(w.material), colours[0])))
+        for b in self.sc.world.boxes:
+            boxes.append(((b.center[0], b.center[1], (b.bottom_m + b.top_m) / 2),
+                          (b.size[0], b.size[1], b.top_m - b.bottom_m), b.yaw_rad,
+                          (0.85, 0.64, 0.25, 0.8)))
+        self.rec.floor_plan(0.0, boxes)
+
+    # --- what the run loop asks --------------------------------------------------------------------
+
+    def answers_changed(self) -> bool:
+        changed = self._answers != self._answers_seen
+        self._answers_seen = self._answers
+        return changed
+
+    def navigator_connected(self) -> bool:
+        return self.lidar_h.port.connects > 0 or self.stub.links[0].link.connected
+
+    def mission_done(self) -> bool:
+        return self.stub.was_airborne and not self.stub.armed and self.vehicle.state.landed
+
+    def progress(self) -> str:
+        err = ""
+        if self.est_rows and self.truth_rows:
+            e, t = self.est_rows[-1], self.truth_rows[-1]
+            err = f"  position error {math.hypot(e[1] - t[1], e[2] - t[2]):.2f} m"
+        return f"{self.stub.mode_name():<14} {'armed' if self.stub.armed else 'disarmed'}{err}   "
+
+    def scan_points(self) -> np.ndarray:
+        return np.vstack(self._map_points) if self._map_points else np.zeros((0, 2))
+
+    def mission_path(self) -> np.ndarray:
+        m = self.sc.mission
+        start = np.array([0.0, 0.0, 0.0])
+        up = np.array([0.0, 0.0, m.takeoff_height_m])
+        wps = [self.frame.world_to_map(np.array([w.x, w.y, w.z])) for w in m.waypoints]
+        return np.vstack([start, up, *wps])
+
+    def evidence(self) -> Evidence:
+        dropped = {"lidar_h": self.lidar_h.port.dropped_bytes, "lidar_v": self.lidar_v.port.dropped_bytes}
+        return Evidence(
+            truth=Trajectory.from_rows(self.truth_rows),
+            estimate=Trajectory.from_rows(self.est_rows),
+            mission_path=self.mission_path(),
+            alpha_rad=self.alpha,
+            flight_start=self.flight_start,
+            landed=bool(self.vehicle.state.landed and self.flight_start is not None),
+            disarmed=not self.stub.armed,
+            collisions=[self.crash] if self.crash else [],
+            stalls=self.loop.stats.stalls,
+            bytes_dropped=dropped,
+            frames_dropped=self.lidar_h.scans_dropped + self.lidar_v.scans_dropped,
+            bad_frames=self.stub.counters.bad_frames,
+            sim_time_s=self.clock.now,
+        )
+
+    def close(self) -> None:
+        if self._closed:
+            return
+        self._closed = True
+        for dev in (self.lidar_h, self.lidar_v):
+            dev.close()
+        self.stub.close()
+        self.loop.close()
