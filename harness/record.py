@@ -61,6 +61,7 @@ class Recorder:
         self._seq: dict[str, int] = {}
         self._finished = False
         self.messages = 0
+        self._raw_seq = 0  # one sequence across all raw channels: replay needs their interleaving
         for name, data in (metadata or {}).items():
             self._w.add_metadata(name, data)
 
@@ -101,8 +102,17 @@ class Recorder:
 
     def raw(self, link: str, direction: str, t: float, data: bytes) -> None:
         """Bytes on a link, `direction` "rx" (into the device) or "tx" (out of the device)."""
+        if self._finished:
+            return
         topic = f"/raw/{link}/{direction}"
-        self._add(self._plain_channel(topic, RAW_ENCODING), topic, t, bytes(data))
+        ch = self._plain_channel(topic, RAW_ENCODING)
+        self._w.add_message(ch, log_time=ns(t), publish_time=ns(t), data=bytes(data), sequence=self._raw_seq)
+        self._raw_seq += 1
+        self.messages += 1
+
+    def add_metadata(self, name: str, data: dict[str, str]) -> None:
+        if not self._finished:
+            self._w.add_metadata(name, data)
 
     # --- domain messages ------------------------------------------------------------------------
 

@@ -245,7 +245,7 @@ class Rig:
         return changed
 
     def navigator_connected(self) -> bool:
-        return self.lidar_h.port.connects > 0 or self.stub.links[0].link.connected
+        return self.lidar_h.port.connects > 0 or self.stub.links[0].link.port.connects > 0
 
     def mission_done(self) -> bool:
         return self.stub.was_airborne and not self.stub.armed and self.vehicle.state.landed

@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from harness import golden
+from harness import golden as goldens
 from harness.faults import validate as validate_fault
 from harness.frames import mission_to_map_toml
 from harness.judge import Evidence, Line, Verdict, judge
@@ -55,7 +55,7 @@ class RunOptions:
     gcs: str | None = None
     golden: bool = True
     stall_timeout_s: float | None = None
-    golden_root: Path = golden.GOLDEN_ROOT
+    golden_root: Path = goldens.GOLDEN_ROOT
 
 
 @dataclass
@@ -70,6 +70,7 @@ class RunResult:
     nav_stderr_tail: str = ""
     wall_s: float = 0.0
     sim_s: float = 0.0
+    link_dir: Path | None = None  # where the device links were; removed by the run
 
     @property
     def metrics(self) -> dict:
@@ -165,6 +166,8 @@ def run_scenario(sc: Scenario, opts: RunOptions) -> RunResult:
         template = opts.nav or sc.navigator.command or DEFAULT_NAV
         env = {f"HIL_{k.upper()}": v for k, v in values.items()}
         nav = NavProcess(expand(template, values), env, workdir)
+        recorder.add_metadata("navigator", {"template": template, "alpha": values["alpha"],
+                                            "mission": mission_file.read_text()})
         recorder.log(0.0, "harness", f"navigator: {nav.command_line}")
         nav.start()
         end_reason = _drive(sc, rig, nav, quiet)
@@ -184,6 +187,7 @@ def run_scenario(sc: Scenario, opts: RunOptions) -> RunResult:
                              files, wall0)
         finally:
             recorder.finish()
+    result.link_dir = link_dir
     if interrupted:
         raise KeyboardInterrupt
     return result
@@ -267,12 +271,12 @@ def _finish(
     ev.estimate.write_tum(files["estimate"])
     files["metrics"] = out / "metrics.json"
     write_metrics(files["metrics"], verdict, {"scenario": sc.name, "end_reason": end_reason})
-    gold = golden.golden_dir(sc.name, opts.golden_root)
+    gold = goldens.golden_dir(sc.name, opts.golden_root)
     if opts.golden and gold.exists():
         tol = {}
         if sc.criteria.golden_tolerance_m is not None:
             tol["trajectory_m"] = sc.criteria.golden_tolerance_m
-        verdict.lines.extend(golden.compare(out, gold, tol))
+        verdict.lines.extend(goldens.compare(out, gold, tol))
         write_metrics(files["metrics"], verdict, {"scenario": sc.name, "end_reason": end_reason})
     files["junit"] = out / "junit.xml"
     write_junit(files["junit"], verdict, sc.name, ev.sim_time_s)
@@ -310,6 +314,6 @@ def update_golden(scenario: str, why: str, nav: str | None = None) -> int:
         if not result.passed:
             print(f"hil: {sc.name} did not pass; golden left unchanged", file=sys.stderr)
             return 1
-        golden.update(result.out, golden.golden_dir(sc.name), why, versions())
-    print(f"golden updated: {golden.golden_dir(sc.name)}")
+        goldens.update(result.out, goldens.golden_dir(sc.name), why, versions())
+    print(f"golden updated: {goldens.golden_dir(sc.name)}")
     return 0

@@ -1,0 +1,1 @@
+"""The harness: worlds, ray casting, scenarios, frames, clock, runs, recording and judging."""
