@@ -139,7 +139,7 @@ def run_scenario(sc: Scenario, opts: RunOptions) -> RunResult:
     link_dir = Path(tempfile.mkdtemp(prefix="hil-"))
     files = {"mcap": out / "run.mcap"}
     meta = {
-        "scenario": {"name": sc.name, "path": str(sc.path), "toml": sc.path.read_text()},
+        "scenario": {"name": sc.name, "path": str(sc.path.resolve()), "toml": sc.path.read_text()},
         "run": {"seed": str(seed), "mode": mode, "speed": str(speed), "nav": opts.nav or "orthonav"},
         "versions": versions(),
     }
