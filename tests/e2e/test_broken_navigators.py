@@ -87,3 +87,11 @@ def test_bad_fault_is_a_usage_error(tmp_path):
     sc = dataclasses.replace(find_scenario(HOP), faults=({"kind": "meteor", "at_s": 1.0},))
     with pytest.raises(FaultError, match="fault kind 'meteor' is not supported"):
         run_scenario(sc, RunOptions(nav="true", out=tmp_path, quiet=True))
+
+
+def test_faults_doc_lists_every_kind():
+    from harness.faults import CATALOGUE
+
+    doc = (Path(__file__).parents[2] / "docs" / "FAULTS.md").read_text()
+    for kind in CATALOGUE:
+        assert f"| `{kind}` |" in doc, f"docs/FAULTS.md does not describe {kind}"
