@@ -58,6 +58,9 @@ class Rig:
         self.stall_timeout_s = stall_timeout_s
         self.clock = SimClock()
         self.loop = EventLoop(self.clock, mode=mode, speed=speed)
+        # Lockstep answers SCIP commands at once (a real device waits for the next scan cycle):
+        # simulated time stands still while the navigator sets its devices up (see `gate`).
+        self.lockstep = mode == "lockstep"
         self.loop.on_stall = lambda hold, now: self.rec.log(now, "harness", f"lockstep stall: {hold.label}")
         self.crash: dict | None = None
         self.truth_rows: list[tuple[float, float, float, float, float]] = []
@@ -106,6 +109,7 @@ class Rig:
             source=ScannerView(sc.world, a.lidar_h, self.vehicle.pose_at),
             seed=_seed(seed, "lidar_h"),
             on_scan_written=self._on_scan_h,
+            instant=self.lockstep,
         )
         self.lidar_v = ScipDevice(
             sc.devices.lidar_v.model,
@@ -114,6 +118,7 @@ class Rig:
             source=ScannerView(sc.world, a.lidar_v, self.vehicle.pose_at),
             seed=_seed(seed, "lidar_v"),
             on_scan_written=self._on_scan_v,
+            instant=self.lockstep,
         )
         self.lidar_h.port.tap = lambda d, b, t: self.rec.raw("lidar_h", d, t, b)
         self.lidar_v.port.tap = lambda d, b, t: self.rec.raw("lidar_v", d, t, b)
@@ -238,6 +243,28 @@ class Rig:
         self.rec.floor_plan(0.0, boxes)
 
     # --- what the run loop asks --------------------------------------------------------------------
+
+    def _scanner_ready(self, dev: ScipDevice, required: bool) -> bool:
+        if dev.streaming or not dev.port.is_open:
+            return True  # streaming, or unplugged by a fault (its time must run)
+        if dev.error_code is not None or dev.stalled_until > self.clock.now:
+            return True  # a fault keeps it from streaming; holding time would never end it
+        return not required and dev.port.connects == 0
+
+    def devices_ready(self) -> bool:
+        """Whether the navigator has its devices running: both streams (the vertical one only if
+        it ever opened it) and the autopilot link."""
+        return (
+            self._scanner_ready(self.lidar_h, True)
+            and self._scanner_ready(self.lidar_v, False)
+            and self.stub.links[0].link.port.connected
+        )
+
+    def gate(self) -> None:
+        """Lockstep: while the navigator sets up (or re-opens) a device, simulated time waits for
+        it, so a run does not depend on how fast the navigator starts on this machine."""
+        if self.lockstep and not self.loop.holding and not self.devices_ready():
+            self.loop.hold(self.devices_ready, self.stall_timeout_s * 4, "navigator setting up its devices")
 
     def answers_changed(self) -> bool:
         changed = self._answers != self._answers_seen

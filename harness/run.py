@@ -202,6 +202,7 @@ def _drive(sc: Scenario, rig: Rig, nav: NavProcess, quiet: bool) -> str:
     consecutive_stalls = 0
     stalls_seen = 0
     while True:
+        rig.gate()
         loop.run_once()
         now = loop.clock.now
         code = nav.poll()

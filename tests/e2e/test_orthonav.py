@@ -1,0 +1,73 @@
+"""The reference navigator flies short scenarios end to end in lockstep, and the run's files say so."""
+
+import json
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import pytest
+from mcap.reader import make_reader
+
+from harness.run import ORTHONAV, RunOptions, find_scenario, run_scenario
+
+HOP = Path(__file__).parent / "data" / "hop.toml"
+
+pytestmark = [
+    pytest.mark.e2e,
+    pytest.mark.skipif(not ORTHONAV.exists(), reason="orthonav not built (make nav)"),
+]
+
+
+@pytest.fixture(scope="module")
+def hop(tmp_path_factory):
+    out = tmp_path_factory.mktemp("hop")
+    return run_scenario(find_scenario(HOP), RunOptions(out=out, quiet=True))
+
+
+def test_hop_passes(hop):
+    assert hop.passed, hop.summary()
+    assert hop.end_reason == "mission complete, navigator exited 0"
+    m = hop.metrics
+    assert m["landed"] and m["disarmed"] and m["collisions"] == []
+    assert m["waypoints_reached"] == m["waypoints_total"] == 1
+    assert m["stalls"] == 0
+
+
+def test_recording_holds_the_flight(hop):
+    with open(hop.files["mcap"], "rb") as f:
+        reader = make_reader(f)
+        summary = reader.get_summary()
+        counts = {summary.channels[cid].topic: n for cid, n in summary.statistics.channel_message_counts.items()}
+        schemas = {summary.channels[cid].topic: summary.schemas.get(summary.channels[cid].schema_id) for cid in summary.channels}
+        meta = {m.name: m.metadata for m in reader.iter_metadata()}
+    assert schemas["/lidar_h/scan"].name == "foxglove.LaserScan"
+    assert schemas["/truth/pose"].name == "foxglove.PoseInFrame"
+    assert schemas["/world"].name == "foxglove.SceneUpdate"
+    # One estimate per horizontal scan the navigator processed; scans at 40 Hz over the flight.
+    assert counts["/estimate/pose"] == hop.metrics["estimates"]
+    assert counts["/lidar_h/scan"] >= 0.9 * 40 * hop.sim_s
+    for topic in ("/raw/lidar_h/rx", "/raw/lidar_h/tx", "/raw/lidar_v/tx", "/raw/mavlink/rx", "/raw/mavlink/tx"):
+        assert counts.get(topic, 0) > 0, topic
+    assert "hop" in meta["scenario"]["name"] and "seed" in meta["run"]
+
+
+def test_report_files(hop):
+    for key in ("report", "junit", "metrics", "truth", "estimate", "png"):
+        assert hop.files[key].exists(), key
+    doc = json.loads(hop.files["metrics"].read_text())
+    assert doc["passed"] is True
+    suite = ET.parse(hop.files["junit"]).getroot()
+    assert suite.get("failures") == "0" and int(suite.get("tests")) >= 5
+    assert "PASS" in hop.files["report"].read_text()
+    assert hop.files["png"].read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_lockstep_runs_are_deterministic(hop, tmp_path):
+    again = run_scenario(find_scenario(HOP), RunOptions(out=tmp_path, quiet=True))
+    assert again.files["estimate"].read_text() == hop.files["estimate"].read_text()
+    assert again.files["truth"].read_text() == hop.files["truth"].read_text()
+
+
+def test_replay_gives_identical_navigator_bytes(hop):
+    from harness.replay import replay
+
+    assert replay(hop.files["mcap"], nav=None) == 0
