@@ -38,8 +38,10 @@ test-py: venv nav
 
 test: lint test-nav test-py
 
+# The main job: fly the office loop with the reference navigator in lockstep, print the verdict
+# and the paths of the report, the PNG and the MCAP recording.
 demo: venv nav
-	$(PY) -m harness.demo
+	$(VENV)/bin/hil run fixtures/scenarios/office_loop.toml --mode lockstep --out runs/demo
 
 bench: venv nav
 	$(PY) -m pytest -q -m benchmark -s

@@ -137,15 +137,17 @@ class PtyPort:
         revents = 0
         for _fd, ev in p.poll(0):
             revents |= ev
-        if revents & select.POLLIN:
-            self._read_available(now)  # a client's last bytes before it hung up still count
         hung_up = bool(revents & select.POLLHUP)
         if not hung_up and not self.connected:
+            # Connect before reading: a device that answers the first bytes at once must find
+            # the port connected, or its reply is dropped as "no client".
             self.connected = True
             self.connects += 1
             if self.on_connect is not None:
                 self.on_connect(now)
-        elif hung_up and self.connected:
+        if revents & select.POLLIN:
+            self._read_available(now)  # a client's last bytes before it hung up still count
+        if hung_up and self.connected:
             self.connected = False
             self._drop_queue()
             if self.on_disconnect is not None:

@@ -1,24 +1,321 @@
 //! Every tuning constant in one place, the paper's values as defaults, overridable from TOML.
-//! (The implementation fills in the fields; this file fixes the type's name and loading API.)
+//! Lengths in metres, angles in degrees (as in files), times in seconds.
+//! An unknown key is an error that names it, so a typo never silently leaves a default in force.
 
 use serde::Deserialize;
+
+/// Which matches drive translation (DESIGN.md section 5 step 7; the paper's figures 4-6).
+#[derive(Debug, Clone, Copy, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "lowercase")]
+pub enum TranslationMode {
+    /// Point features (corners, end points) only.
+    Points,
+    /// Line offsets along their normals only.
+    Lines,
+    /// Both, in one weighted least-squares problem.
+    Both,
+}
+
+/// A scanner's mount on the airframe (CONTRACT.md): body FLU <- scanner,
+/// R = Rz(yaw) * Ry(pitch) * Rx(roll).
+#[derive(Debug, Clone, Copy, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Mount {
+    /// Position of the scanner's origin in the body frame (FLU), metres.
+    pub position_m: [f64; 3],
+    /// Roll, pitch, yaw of the scanner in the body frame, degrees.
+    pub rpy_deg: [f64; 3],
+}
 
 #[derive(Debug, Clone, Deserialize, PartialEq)]
 #[serde(default, deny_unknown_fields)]
 pub struct Config {
-    /// The wall grid angle, degrees.
+    /// The wall grid angle, degrees: every wall direction is a multiple of it.
     pub alpha_deg: f64,
+
+    // --- step 1: scan to points ---
+    /// Nearest range kept, metres (on top of the device's DMIN; values below DMIN are error codes).
+    pub dmin_m: f64,
+    /// Farthest range kept, metres (on top of the device's DMAX).
+    pub dmax_m: f64,
+    /// Move every beam into the pose at the scan's timestamp with the yaw rate and velocity
+    /// (a sweep lasts a revolution: at 2 rad/s a 40 Hz scan bends by 2 degrees).
+    pub deskew: bool,
+    /// Mount of the horizontal scanner (UTM-30LX).
+    pub horizontal_mount: Mount,
+    /// Mount of the vertical scanner (URG-04LX).
+    pub vertical_mount: Mount,
+
+    /// Horizontal beams ending lower than this above the floor are dropped (they hit the floor
+    /// when the airframe tilts), metres.
+    pub floor_clearance_m: f64,
+    /// The floor filter acts only above this height (on the ground every beam is near it), metres.
+    pub floor_filter_min_height_m: f64,
+
+    // --- step 2: segmentation ---
+    /// Range-jump threshold at zero range, metres: neighbours farther apart start a new cluster.
+    pub jump_base_m: f64,
+    /// Growth of the jump threshold per metre of range (beam spacing grows with range).
+    pub jump_per_m: f64,
+    /// Split while the largest perpendicular distance to the chord exceeds this, metres.
+    pub split_threshold_m: f64,
+    /// Merge adjacent segments whose directions differ by less than this, degrees ...
+    pub merge_angle_deg: f64,
+    /// ... and whose offsets (Hesse d) differ by less than this, metres.
+    pub merge_offset_m: f64,
+    /// Drop clusters and segments with fewer points.
+    pub min_segment_points: usize,
+    /// Drop segments shorter than this, metres.
+    pub min_segment_length_m: f64,
+
+    // --- step 3: features ---
+    /// Adjacent segments meeting within this of a multiple of alpha make a corner, degrees.
+    pub corner_angle_tol_deg: f64,
+    /// The line intersection must lie this close to both end points to be a corner, metres.
+    pub corner_max_gap_m: f64,
+    /// End points of lines seen at a smaller angle between beam and line are unreliable
+    /// (grazing incidence, a wall fading out of range) and flagged, degrees.
+    pub feature_min_incidence_deg: f64,
+
+    // --- step 4: heading ---
+    /// Lines whose residual is farther than this from the consensus are outlier walls, degrees.
+    pub heading_outlier_deg: f64,
+    /// Lines shorter than this do not vote on heading, metres.
+    pub heading_min_line_m: f64,
+    /// Predict the heading with the autopilot's yaw rate before reading the walls.
+    pub gyro_prediction: bool,
+
+    // --- steps 5-6: association ---
+    /// Mutual nearest point features must lie within this gate, metres.
+    pub point_gate_m: f64,
+    /// Matched lines' map normals must agree within this, degrees (also the grid-class gate).
+    pub line_angle_gate_deg: f64,
+    /// Matched lines' offsets must agree within this after prediction, metres.
+    pub line_offset_gate_m: f64,
+    /// Matched lines must overlap along their direction by at least this, metres.
+    pub line_min_overlap_m: f64,
+
+    // --- step 7: position ---
+    /// Which matches drive translation.
+    pub translation_mode: TranslationMode,
+    /// Associate against a keyframe (true) or the previous frame (false, the paper's way).
+    pub keyframes: bool,
+    /// Replace the keyframe when fewer matches than this remain.
+    pub keyframe_min_matches: usize,
+    /// Replace the keyframe after moving this far from it, metres.
+    pub keyframe_max_distance_m: f64,
+    /// Replace the keyframe after turning this far from it, degrees.
+    pub keyframe_max_turn_deg: f64,
+    /// Weight of a point match at zero range; falls as 1 / (1 + (r / point_weight_range_m)^2).
+    pub point_weight: f64,
+    /// Range at which a point match's weight has halved, metres.
+    pub point_weight_range_m: f64,
+    /// Weight of a line match per metre of (shorter) line length.
+    pub line_weight_per_m: f64,
+    /// An axis whose information is below this fraction of the strongest one is unobserved and
+    /// follows the velocity prediction (a corridor's long axis).
+    pub degeneracy_ratio: f64,
+    /// Time constant of the low-pass filter on differenced positions (velocity), seconds.
+    pub velocity_tau_s: f64,
+    /// A gap between scans longer than this counts as scanner loss: velocity and prediction
+    /// restart from rest, seconds.
+    pub scanner_loss_timeout_s: f64,
+
+    // --- step 8: height ---
+    /// Lines within this of horizontal may be floor, degrees.
+    pub floor_max_tilt_deg: f64,
+    /// Lines within this of the farthest horizontal line belong to the floor group, metres.
+    pub floor_group_m: f64,
+    /// Floor candidates must be at least this long, metres.
+    pub floor_min_length_m: f64,
+    /// Time constant of the low-pass filter on differenced heights (vertical velocity), seconds.
+    pub vertical_velocity_tau_s: f64,
+
+    // --- step 9: control (RPT) ---
+    /// RPT x/y: epsilon (time scale; poles scale with 1/e).
+    pub rpt_xy_e: f64,
+    /// RPT x/y: natural frequency w, rad/s.
+    pub rpt_xy_w: f64,
+    /// RPT x/y: damping ratio zeta.
+    pub rpt_xy_zeta: f64,
+    /// RPT x/y: integral pole ki.
+    pub rpt_xy_ki: f64,
+    /// RPT z: epsilon.
+    pub rpt_z_e: f64,
+    /// RPT z: natural frequency w, rad/s.
+    pub rpt_z_w: f64,
+    /// RPT z: damping ratio zeta.
+    pub rpt_z_zeta: f64,
+    /// Saturation of the horizontal acceleration command (norm), m/s^2.
+    pub max_accel_xy_mps2: f64,
+    /// No further acceleration along the motion above this horizontal speed, m/s.
+    pub max_speed_xy_mps: f64,
+    /// Saturation of the vertical velocity command, m/s.
+    pub max_speed_z_mps: f64,
+
+    // --- step 10: reference ---
+    /// Acceleration limit of the reference trajectory, m/s^2.
+    pub reference_accel_mps2: f64,
+    /// Yaw rate of the reference when turning, degrees per second.
+    pub reference_yaw_rate_dps: f64,
 }
 
 impl Default for Config {
     fn default() -> Self {
-        Config { alpha_deg: 90.0 }
+        Config {
+            alpha_deg: 90.0,
+            dmin_m: 0.10,
+            dmax_m: 30.0,
+            deskew: true,
+            horizontal_mount: Mount {
+                position_m: [0.0, 0.0, 0.10],
+                rpy_deg: [0.0, 0.0, 0.0],
+            },
+            vertical_mount: Mount {
+                position_m: [0.0, 0.0, 0.05],
+                rpy_deg: [90.0, 90.0, 0.0],
+            },
+            floor_clearance_m: 0.15,
+            floor_filter_min_height_m: 0.4,
+            jump_base_m: 0.15,
+            jump_per_m: 0.05,
+            split_threshold_m: 0.05,
+            merge_angle_deg: 4.0,
+            merge_offset_m: 0.08,
+            min_segment_points: 6,
+            min_segment_length_m: 0.25,
+            corner_angle_tol_deg: 10.0,
+            corner_max_gap_m: 0.25,
+            feature_min_incidence_deg: 15.0,
+            heading_outlier_deg: 4.0,
+            heading_min_line_m: 0.4,
+            gyro_prediction: true,
+            point_gate_m: 0.3,
+            line_angle_gate_deg: 6.0,
+            line_offset_gate_m: 0.3,
+            line_min_overlap_m: 0.1,
+            translation_mode: TranslationMode::Both,
+            keyframes: true,
+            keyframe_min_matches: 4,
+            keyframe_max_distance_m: 0.5,
+            keyframe_max_turn_deg: 15.0,
+            point_weight: 1.0,
+            point_weight_range_m: 5.0,
+            line_weight_per_m: 1.0,
+            degeneracy_ratio: 0.02,
+            velocity_tau_s: 0.1,
+            scanner_loss_timeout_s: 0.5,
+            floor_max_tilt_deg: 8.0,
+            floor_group_m: 0.10,
+            floor_min_length_m: 0.2,
+            vertical_velocity_tau_s: 0.2,
+            rpt_xy_e: 1.0,
+            rpt_xy_w: 0.99,
+            rpt_xy_zeta: 0.707,
+            rpt_xy_ki: 0.25,
+            rpt_z_e: 1.0,
+            rpt_z_w: 0.559,
+            rpt_z_zeta: 2.0,
+            max_accel_xy_mps2: 2.0,
+            max_speed_xy_mps: 1.5,
+            max_speed_z_mps: 0.8,
+            reference_accel_mps2: 0.5,
+            reference_yaw_rate_dps: 30.0,
+        }
     }
 }
 
 impl Config {
     /// Parse a TOML override; unknown keys are an error naming the key.
     pub fn from_toml(text: &str) -> Result<Config, String> {
-        toml::from_str(text).map_err(|e| e.to_string())
+        let cfg: Config = toml::from_str(text).map_err(|e| e.to_string())?;
+        cfg.validate()?;
+        Ok(cfg)
+    }
+
+    /// Reject values the method cannot run with, naming the key.
+    pub fn validate(&self) -> Result<(), String> {
+        let positive = [
+            ("alpha_deg", self.alpha_deg),
+            ("dmax_m", self.dmax_m),
+            ("split_threshold_m", self.split_threshold_m),
+            ("point_gate_m", self.point_gate_m),
+            ("point_weight_range_m", self.point_weight_range_m),
+            ("velocity_tau_s", self.velocity_tau_s),
+            ("vertical_velocity_tau_s", self.vertical_velocity_tau_s),
+            ("scanner_loss_timeout_s", self.scanner_loss_timeout_s),
+            ("rpt_xy_e", self.rpt_xy_e),
+            ("rpt_xy_w", self.rpt_xy_w),
+            ("rpt_z_e", self.rpt_z_e),
+            ("rpt_z_w", self.rpt_z_w),
+            ("max_accel_xy_mps2", self.max_accel_xy_mps2),
+            ("max_speed_xy_mps", self.max_speed_xy_mps),
+            ("max_speed_z_mps", self.max_speed_z_mps),
+            ("reference_accel_mps2", self.reference_accel_mps2),
+            ("reference_yaw_rate_dps", self.reference_yaw_rate_dps),
+        ];
+        for (key, v) in positive {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(format!("{key}: expected a positive number, got {v}"));
+            }
+        }
+        if self.alpha_deg > 180.0 {
+            return Err(format!(
+                "alpha_deg: expected at most 180, got {}",
+                self.alpha_deg
+            ));
+        }
+        if !(self.dmin_m >= 0.0 && self.dmin_m < self.dmax_m) {
+            return Err(format!(
+                "dmin_m: expected 0 <= dmin_m < dmax_m, got {}",
+                self.dmin_m
+            ));
+        }
+        if self.min_segment_points < 2 {
+            return Err("min_segment_points: expected at least 2".to_string());
+        }
+        Ok(())
+    }
+
+    /// The grid angle in radians.
+    pub fn alpha(&self) -> f64 {
+        self.alpha_deg.to_radians()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_are_the_papers() {
+        let c = Config::default();
+        assert_eq!(
+            (c.rpt_xy_e, c.rpt_xy_w, c.rpt_xy_zeta, c.rpt_xy_ki),
+            (1.0, 0.99, 0.707, 0.25)
+        );
+        assert_eq!((c.rpt_z_e, c.rpt_z_w, c.rpt_z_zeta), (1.0, 0.559, 2.0));
+        assert_eq!(c.vertical_mount.rpy_deg, [90.0, 90.0, 0.0]);
+        assert!(c.validate().is_ok());
+    }
+
+    #[test]
+    fn toml_overrides_and_names_unknown_keys() {
+        let c = Config::from_toml(
+            "alpha_deg = 45.0\ntranslation_mode = \"points\"\nkeyframes = false\n",
+        )
+        .expect("valid");
+        assert_eq!(c.alpha_deg, 45.0);
+        assert_eq!(c.translation_mode, TranslationMode::Points);
+        assert!(!c.keyframes);
+        let e = Config::from_toml("alpha_degs = 45.0\n").expect_err("unknown key");
+        assert!(e.contains("alpha_degs"), "{e}");
+        let e = Config::from_toml("translation_mode = \"poinst\"\n").expect_err("bad mode");
+        assert!(e.contains("poinst"), "{e}");
+        let e = Config::from_toml("[vertical_mount]\nposition_m=[0,0,0]\nrpy_deg=[0,0,0]\nyaw=1\n")
+            .expect_err("unknown nested key");
+        assert!(e.contains("yaw"), "{e}");
+        let e = Config::from_toml("rpt_xy_w = -1.0\n").expect_err("negative");
+        assert!(e.contains("rpt_xy_w"), "{e}");
     }
 }

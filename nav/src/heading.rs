@@ -1,1 +1,241 @@
-//! (being written)
+//! Step 4 (DESIGN.md section 5): rotation tracking on the alpha grid.
+//!
+//! Every wall's direction is a multiple of alpha in the map. A line seen at body direction `b`
+//! from a vehicle at heading `psi` lies at map direction `psi + b`, so its residual
+//! `r = (psi_prev + b) % alpha` (the paper's operator, equation 2) is minus the rotation since
+//! the last frame. A length-weighted consensus of residuals gives `dpsi = -consensus`.
+//!
+//! Aliasing: the residual only knows the rotation modulo alpha. A true rotation below alpha/2
+//! between frames is tracked; above alpha/2 the estimate is off by exactly alpha (a 50 degree
+//! turn with alpha = 90 reads as -40). The optional gyro prediction moves that limit from the
+//! rotation itself to the prediction's error.
+
+use crate::lines::Line;
+use crate::modop::{paper_mod, wrap_pi};
+
+/// `(psi + b) % alpha`: how far the line's map direction is off the grid.
+pub fn heading_residual(psi: f64, b: f64, alpha: f64) -> f64 {
+    paper_mod(psi + b, alpha)
+}
+
+/// Result of one frame of heading tracking.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct HeadingUpdate {
+    /// Heading in the map frame, (-pi, pi].
+    pub psi: f64,
+    /// Change since the previous frame (prediction included).
+    pub dpsi: f64,
+    /// Lines that voted and agreed with the consensus.
+    pub lines_used: usize,
+    /// False when the heading coasted on the prediction (no usable line).
+    pub ok: bool,
+}
+
+#[derive(Debug, Clone)]
+pub struct HeadingTracker {
+    alpha: f64,
+    outlier: f64,
+    min_line: f64,
+    psi: f64,
+    initialized: bool,
+    /// (residual, weight) of this frame's voting lines; kept to avoid allocating per frame.
+    votes: Vec<(f64, f64)>,
+}
+
+impl HeadingTracker {
+    /// `alpha`, `outlier` in radians; lines shorter than `min_line` metres do not vote.
+    pub fn new(alpha: f64, outlier: f64, min_line: f64) -> Self {
+        HeadingTracker {
+            alpha,
+            outlier,
+            min_line,
+            psi: 0.0,
+            initialized: false,
+            votes: Vec::with_capacity(64),
+        }
+    }
+
+    pub fn psi(&self) -> f64 {
+        self.psi
+    }
+
+    /// Whether a first frame with lines has fixed the map frame.
+    pub fn initialized(&self) -> bool {
+        self.initialized
+    }
+
+    /// One frame. `prediction` is the rotation expected since the last frame (gyro), 0 without.
+    /// Sets `on_grid` on every line within the outlier gate of the consensus.
+    /// The first frame with lines defines the map frame: `psi_0 = -consensus` of the residuals
+    /// at psi = 0, so the wall direction nearest the initial heading becomes map x.
+    pub fn update(&mut self, lines: &mut [Line], prediction: f64) -> HeadingUpdate {
+        let prev = self.psi;
+        let pred = if self.initialized {
+            wrap_pi(prev + prediction)
+        } else {
+            0.0
+        };
+        self.votes.clear();
+        for l in lines.iter().filter(|l| l.length >= self.min_line) {
+            self.votes
+                .push((heading_residual(pred, l.direction(), self.alpha), l.length));
+        }
+        let Some((c, used)) = consensus(&self.votes, self.alpha, self.outlier) else {
+            for l in lines.iter_mut() {
+                l.on_grid = false;
+            }
+            if self.initialized {
+                self.psi = pred;
+            }
+            return HeadingUpdate {
+                psi: self.psi,
+                dpsi: self.psi - prev,
+                lines_used: 0,
+                ok: false,
+            };
+        };
+        self.psi = wrap_pi(pred - c);
+        self.initialized = true;
+        for l in lines.iter_mut() {
+            l.on_grid = heading_residual(self.psi, l.direction(), self.alpha).abs() < self.outlier;
+        }
+        HeadingUpdate {
+            psi: self.psi,
+            dpsi: wrap_pi(self.psi - prev),
+            lines_used: used,
+            ok: true,
+        }
+    }
+}
+
+/// Weighted consensus of residuals on the circle of circumference alpha: the mode with the most
+/// supporting weight within `tol`, refined by the weighted mean of its inliers. Returns the
+/// consensus and the number of inliers; None without votes.
+pub fn consensus(votes: &[(f64, f64)], alpha: f64, tol: f64) -> Option<(f64, usize)> {
+    let support = |c: f64| -> f64 {
+        votes
+            .iter()
+            .filter(|(r, _)| paper_mod(r - c, alpha).abs() < tol)
+            .map(|(_, w)| w)
+            .sum()
+    };
+    // O(n^2) over a few dozen lines: robust against outlier walls where a plain mean is not.
+    let (mut c, best) =
+        votes
+            .iter()
+            .map(|&(r, _)| (r, support(r)))
+            .fold(None, |acc: Option<(f64, f64)>, x| match acc {
+                Some(a) if a.1 >= x.1 => Some(a),
+                _ => Some(x),
+            })?;
+    if best <= 0.0 {
+        return None;
+    }
+    let mut used = 0;
+    for _ in 0..3 {
+        let (mut sw, mut swr) = (0.0, 0.0);
+        used = 0;
+        for &(r, w) in votes {
+            let e = paper_mod(r - c, alpha);
+            if e.abs() < tol {
+                sw += w;
+                swr += w * e;
+                used += 1;
+            }
+        }
+        if sw <= 0.0 {
+            break;
+        }
+        c = paper_mod(c + swr / sw, alpha);
+    }
+    Some((c, used))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+    use std::f64::consts::{FRAC_PI_2, FRAC_PI_3, FRAC_PI_6, PI};
+
+    /// Lines of a grid world seen from heading `psi`: map directions k*alpha, plus one outlier.
+    fn lines_at(psi: f64, alpha: f64, outlier: bool) -> Vec<Line> {
+        let mut v: Vec<Line> = (0..4)
+            .map(|k| {
+                let b = k as f64 * alpha - psi + 0.001 * (k as f64 - 1.5);
+                Line {
+                    a: b + FRAC_PI_2,
+                    length: 2.0 + k as f64,
+                    ..Line::default()
+                }
+            })
+            .collect();
+        if outlier {
+            v.push(Line {
+                a: 0.5 * alpha - psi + 0.1 + FRAC_PI_2,
+                length: 3.0,
+                ..Line::default()
+            });
+        }
+        v
+    }
+
+    #[test]
+    fn first_frame_picks_nearest_wall_direction() {
+        let alpha = FRAC_PI_2;
+        let mut t = HeadingTracker::new(alpha, 4f64.to_radians(), 0.4);
+        // Vehicle 30 degrees from a wall: map x is that wall, psi_0 = 30 degrees.
+        let u = t.update(&mut lines_at(FRAC_PI_6, alpha, true), 0.0);
+        assert!(u.ok && (u.psi - FRAC_PI_6).abs() < 2e-3, "{u:?}");
+        assert_eq!(u.lines_used, 4, "the outlier wall is rejected");
+        // 60 degrees: the nearer wall direction is 90 degrees away, psi_0 = -30.
+        let mut t = HeadingTracker::new(alpha, 4f64.to_radians(), 0.4);
+        let u = t.update(&mut lines_at(FRAC_PI_3, alpha, false), 0.0);
+        assert!((u.psi + FRAC_PI_6).abs() < 2e-3, "{u:?}");
+    }
+
+    #[test]
+    fn coasts_without_lines() {
+        let alpha = FRAC_PI_2;
+        let mut t = HeadingTracker::new(alpha, 4f64.to_radians(), 0.4);
+        t.update(&mut lines_at(0.1, alpha, false), 0.0);
+        let u = t.update(&mut [], 0.05);
+        assert!(
+            !u.ok && (u.psi - 0.15).abs() < 2e-3 && u.lines_used == 0,
+            "{u:?}"
+        );
+    }
+
+    #[test]
+    fn gyro_prediction_extends_the_limit() {
+        let alpha = FRAC_PI_2;
+        let mut t = HeadingTracker::new(alpha, 4f64.to_radians(), 0.4);
+        t.update(&mut lines_at(0.0, alpha, false), 0.0);
+        // 60 degree turn in one frame: aliases without prediction, tracks with it.
+        let turn = 60f64.to_radians();
+        let mut plain = t.clone();
+        let u = plain.update(&mut lines_at(turn, alpha, false), 0.0);
+        assert!((u.psi - (turn - alpha)).abs() < 2e-3, "{u:?}");
+        let u = t.update(&mut lines_at(turn, alpha, false), turn + 0.05);
+        assert!((u.psi - turn).abs() < 2e-3, "{u:?}");
+    }
+
+    proptest! {
+        #[test]
+        fn tracks_below_half_alpha_aliases_above(alpha_deg in prop_oneof![Just(90.0f64), Just(45.0), Just(30.0)],
+                                                 psi0 in -PI..PI, frac in 0.02f64..0.98, sign in prop_oneof![Just(1.0f64), Just(-1.0)]) {
+            let alpha = alpha_deg.to_radians();
+            let mut t = HeadingTracker::new(alpha, 2f64.to_radians(), 0.4);
+            t.update(&mut lines_at(psi0, alpha, false), 0.0);
+            let start = t.psi(); // psi0 reduced to the nearest grid direction
+            let delta = sign * frac * alpha;
+            let u = t.update(&mut lines_at(psi0 + delta, alpha, false), 0.0);
+            let got = wrap_pi(u.psi - start);
+            let margin = 0.01;
+            if frac < 0.5 - margin {
+                prop_assert!((got - delta).abs() < 3e-3, "delta {delta} got {got}");
+            } else if frac > 0.5 + margin {
+                prop_assert!((got - (delta - sign * alpha)).abs() < 3e-3, "delta {delta} got {got}");
+            }
+        }
+    }
+}

@@ -1,1 +1,190 @@
-//! (being written)
+//! Step 8 (DESIGN.md section 5): height from the vertical scanner.
+//!
+//! The scan plane is the body x-z plane (CONTRACT.md mount rpy (90, 90, 0): beam theta points
+//! along (sin t, 0, -cos t)). Points go through the mount into the body frame and through roll
+//! and pitch into a gravity-aligned frame, then split-and-merge in its x-z plane. Near-horizontal
+//! lines below the vehicle are floor candidates; the farthest group wins and the longest of it is
+//! the floor, so a table or sill (nearer) loses as long as some floor is in view. The mount
+//! offset is included in the transform, so the line's distance is the body origin's height.
+
+use crate::config::{Config, Mount};
+use crate::lines::Line;
+use crate::modop::paper_mod;
+use crate::scan::{scan_to_points, BeamPoint, BeamTable, Plane, Projection, Scan, ScanGeometry};
+use crate::segmentation::{split_and_merge, SegParams};
+use std::f64::consts::{FRAC_PI_2, TAU};
+
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct HeightResult {
+    /// Height of the body origin above the floor, metres (valid when `ok`).
+    pub height: f64,
+    /// False when no floor line was found.
+    pub ok: bool,
+    /// Length of the floor line used, metres.
+    pub floor_length: f64,
+}
+
+pub struct HeightEstimator {
+    geom: ScanGeometry,
+    mount: Mount,
+    seg: SegParams,
+    dmin: f64,
+    dmax: f64,
+    max_tilt: f64,
+    group: f64,
+    min_length: f64,
+    table: BeamTable,
+    pts: Vec<BeamPoint>,
+    lines: Vec<Line>,
+}
+
+impl HeightEstimator {
+    pub fn new(cfg: &Config, geom: ScanGeometry) -> Self {
+        HeightEstimator {
+            geom,
+            mount: cfg.vertical_mount,
+            seg: SegParams::from_config(cfg),
+            dmin: cfg.dmin_m,
+            dmax: cfg.dmax_m,
+            max_tilt: cfg.floor_max_tilt_deg.to_radians(),
+            group: cfg.floor_group_m,
+            min_length: cfg.floor_min_length_m,
+            table: BeamTable::default(),
+            pts: Vec::with_capacity(geom.amax.saturating_sub(geom.amin) as usize + 1),
+            lines: Vec::with_capacity(32),
+        }
+    }
+
+    /// The floor lines of the last scan are in `lines()`; this returns the height.
+    /// `roll`, `pitch`: MAVLink (NED/FRD) attitude, radians.
+    pub fn process(&mut self, scan: &Scan, roll: f64, pitch: f64) -> HeightResult {
+        let proj = Projection::new(&self.mount, roll, pitch, Plane::Xz, self.dmin, self.dmax);
+        scan_to_points(&self.geom, scan, &proj, &mut self.table, &mut self.pts);
+        split_and_merge(&self.pts, &self.seg, &mut self.lines);
+        // Candidates: normal pointing down (a = -90 degrees in the x-z plane), long enough.
+        // A candidate's height is its midpoint's depth, not its Hesse d: a short piece tilted by
+        // a degree or two far out (next to a wall foot) has a d well beyond the floor's.
+        let floorish = |l: &&Line| {
+            paper_mod(l.a + FRAC_PI_2, TAU).abs() < self.max_tilt && l.length >= self.min_length
+        };
+        let depth = |l: &Line| -0.5 * (l.p0[1] + l.p1[1]);
+        let Some(farthest) = self
+            .lines
+            .iter()
+            .filter(floorish)
+            .map(depth)
+            .reduce(f64::max)
+        else {
+            return HeightResult::default();
+        };
+        let floor = self
+            .lines
+            .iter()
+            .filter(floorish)
+            .filter(|l| depth(l) >= farthest - self.group)
+            .reduce(|a, b| if b.length > a.length { b } else { a });
+        match floor {
+            Some(l) => HeightResult {
+                height: depth(l),
+                ok: depth(l) > 0.0,
+                floor_length: l.length,
+            },
+            None => HeightResult::default(),
+        }
+    }
+
+    /// Seconds per revolution of the vertical scanner.
+    pub fn period(&self) -> f64 {
+        self.geom.scan_period_s
+    }
+
+    /// Lines of the last vertical scan (gravity-aligned x-z plane).
+    pub fn lines(&self) -> &[Line] {
+        &self.lines
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scan::synth::{Pose, Table, World};
+
+    fn room() -> World {
+        let mut w = World {
+            ceiling_m: 2.6,
+            ..World::default()
+        };
+        w.add_box([0.0, 0.0], [10.0, 6.0]);
+        w
+    }
+
+    fn height_at(w: &World, pose: Pose) -> HeightResult {
+        let cfg = Config::default();
+        let g = ScanGeometry::urg04lx();
+        let scan = w.scan(&g, &cfg.vertical_mount, &pose, 0.0, 0.005, 3);
+        // the synthetic pose is FLU; the estimator takes MAVLink angles (pitch sign flipped)
+        HeightEstimator::new(&cfg, g).process(&scan, pose.roll, -pose.pitch)
+    }
+
+    #[test]
+    fn level_and_tilted_over_the_floor() {
+        let w = room();
+        for (h, roll, pitch) in [(1.0, 0.0, 0.0), (1.5, 0.1, -0.15), (0.4, -0.12, 0.2)] {
+            let r = height_at(
+                &w,
+                Pose {
+                    x: 4.0,
+                    y: 3.0,
+                    z: h,
+                    roll,
+                    pitch,
+                    yaw: 0.3,
+                },
+            );
+            assert!(
+                r.ok && (r.height - h).abs() < 0.01,
+                "h={h} roll={roll} pitch={pitch}: {r:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn table_below_loses_to_the_floor() {
+        let mut w = room();
+        w.tables.push(Table {
+            min: [3.5, 2.0],
+            max: [4.5, 4.0],
+            height_m: 0.75,
+        });
+        let r = height_at(
+            &w,
+            Pose {
+                x: 4.0,
+                y: 3.0,
+                z: 1.2,
+                ..Pose::default()
+            },
+        );
+        assert!(r.ok && (r.height - 1.2).abs() < 0.01, "{r:?}");
+    }
+
+    #[test]
+    fn no_floor_in_view() {
+        // Nothing below within range (a shaft): only walls, no floor line.
+        let mut w = World {
+            ceiling_m: 100.0,
+            ..World::default()
+        };
+        w.add_box([0.0, 0.0], [2.0, 2.0]);
+        let r = height_at(
+            &w,
+            Pose {
+                x: 1.0,
+                y: 1.0,
+                z: 50.0,
+                ..Pose::default()
+            },
+        );
+        assert!(!r.ok, "{r:?}");
+    }
+}

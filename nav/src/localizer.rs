@@ -3,9 +3,21 @@
 //! Map frame (DESIGN.md section 4): origin at the start position on the floor, x along the alpha-grid
 //! wall direction nearest to the initial heading, y to its left, z up, yaw counter-clockwise.
 //! The binary converts to NED (x, -y, -z, -yaw) at the MAVLink boundary.
+//!
+//! Every buffer lives in the `Localizer` and is cleared, not reallocated, per frame; the
+//! reference frame's buffers are swapped with the current ones when a keyframe is taken.
 
-use crate::config::Config;
-use crate::scan::{Scan, ScanGeometry};
+use crate::association::{
+    to_map_lines, to_map_points, Associator, Gates, LineMatch, MapLine, MapPoint, PointMatch,
+};
+use crate::config::{Config, TranslationMode};
+use crate::heading::HeadingTracker;
+use crate::height::HeightEstimator;
+use crate::lines::{extract_features, FeatureParams, Line, PointFeature};
+use crate::modop::wrap_pi;
+use crate::odometry::{self, Weights};
+use crate::scan::{scan_to_points, BeamPoint, BeamTable, Plane, Projection, Scan, ScanGeometry};
+use crate::segmentation::{split_and_merge, SegParams};
 
 /// Attitude from the autopilot as MAVLink gives it (NED/FRD: roll right-wing-down positive,
 /// pitch nose-up positive, yaw rate clockwise positive), radians and rad/s.
@@ -36,30 +48,318 @@ pub struct Estimate {
     pub lines_matched: usize,
 }
 
+/// The frame features are associated against.
+#[derive(Default)]
+struct Reference {
+    valid: bool,
+    pos: [f64; 2],
+    psi: f64,
+    points: Vec<MapPoint>,
+    lines: Vec<MapLine>,
+}
+
 pub struct Localizer {
-    // filled by the implementation
+    cfg: Config,
+    alpha: f64,
+    horizontal: ScanGeometry,
+    seg: SegParams,
+    features: FeatureParams,
+    weights: Weights,
+    gates: Gates,
+    heading: HeadingTracker,
+    height: HeightEstimator,
+    assoc: Associator,
+    // per-frame buffers
+    table: BeamTable,
+    pts: Vec<BeamPoint>,
+    lines: Vec<Line>,
+    feats: Vec<PointFeature>,
+    cur_points: Vec<MapPoint>,
+    cur_lines: Vec<MapLine>,
+    point_matches: Vec<PointMatch>,
+    line_matches: Vec<LineMatch>,
+    reference: Reference,
+    // state
+    pos: [f64; 2],
+    vel: [f64; 2],
+    last_t: Option<f64>,
+    z: f64,
+    vz: f64,
+    height_ok: bool,
+    last_vertical_t: Option<f64>,
+    est: Estimate,
 }
 
 impl Localizer {
     pub fn new(cfg: &Config, horizontal: ScanGeometry, vertical: ScanGeometry) -> Self {
-        let _ = (cfg, horizontal, vertical);
-        unimplemented!()
+        let beams = horizontal.amax.saturating_sub(horizontal.amin) as usize + 1;
+        Localizer {
+            cfg: cfg.clone(),
+            alpha: cfg.alpha(),
+            horizontal,
+            seg: SegParams::from_config(cfg),
+            features: FeatureParams::from_config(cfg),
+            weights: Weights::from_config(cfg),
+            gates: Gates {
+                point: cfg.point_gate_m,
+                line_offset: cfg.line_offset_gate_m,
+                line_overlap: cfg.line_min_overlap_m,
+            },
+            heading: HeadingTracker::new(
+                cfg.alpha(),
+                cfg.heading_outlier_deg.to_radians(),
+                cfg.heading_min_line_m,
+            ),
+            height: HeightEstimator::new(cfg, vertical),
+            assoc: Associator::default(),
+            table: BeamTable::default(),
+            pts: Vec::with_capacity(beams),
+            lines: Vec::with_capacity(64),
+            feats: Vec::with_capacity(128),
+            cur_points: Vec::with_capacity(128),
+            cur_lines: Vec::with_capacity(64),
+            point_matches: Vec::with_capacity(128),
+            line_matches: Vec::with_capacity(64),
+            reference: Reference {
+                points: Vec::with_capacity(128),
+                lines: Vec::with_capacity(64),
+                ..Reference::default()
+            },
+            pos: [0.0; 2],
+            vel: [0.0; 2],
+            last_t: None,
+            z: 0.0,
+            vz: 0.0,
+            height_ok: false,
+            last_vertical_t: None,
+            est: Estimate::default(),
+        }
     }
 
     /// Process one horizontal scan with the attitude matched to its time; returns the estimate.
     pub fn process_horizontal(&mut self, scan: &Scan, att: Attitude) -> Estimate {
-        let _ = (scan, att);
-        unimplemented!()
+        let t = scan.timestamp_s;
+        // A gap longer than the scanner-loss timeout (or time going backwards after a
+        // re-enumeration) voids the velocity: predict from rest rather than extrapolate.
+        let dt = match self.last_t {
+            Some(last) if t > last && t - last <= self.cfg.scanner_loss_timeout_s => t - last,
+            _ => {
+                self.vel = [0.0; 2];
+                0.0
+            }
+        };
+        if t.is_finite() {
+            self.last_t = Some(t);
+        }
+        // A NaN attitude (a bad message) must not poison every point: assume level.
+        let att = if att.roll.is_finite() && att.pitch.is_finite() {
+            att
+        } else {
+            Attitude {
+                roll: 0.0,
+                pitch: 0.0,
+                ..att
+            }
+        };
+
+        // Steps 1-3.
+        let c = &self.cfg;
+        let mut proj = Projection::new(
+            &c.horizontal_mount,
+            att.roll,
+            att.pitch,
+            Plane::Xy,
+            c.dmin_m,
+            c.dmax_m,
+        );
+        // Tilted, the scan plane meets the floor: a straight "wall" across the heading whose
+        // offset moves with pitch. Drop beams that end near the floor once the height is known
+        // and clear of it (on the ground the whole plane is near the floor).
+        if self.height_ok && self.z > c.floor_filter_min_height_m {
+            proj.min_z = -self.z + c.floor_clearance_m;
+        }
+        if c.deskew {
+            // A sweep takes a revolution; moving beams into the pose at the timestamp keeps a
+            // wall straight while turning. MAVLink yaw rate is clockwise positive.
+            proj.yaw_rate = att.yaw_rate.filter(|r| r.is_finite()).map_or(0.0, |r| -r);
+            let (s, co) = self.heading.psi().sin_cos();
+            proj.velocity = [
+                co * self.vel[0] + s * self.vel[1],
+                -s * self.vel[0] + co * self.vel[1],
+            ];
+        }
+        scan_to_points(
+            &self.horizontal,
+            scan,
+            &proj,
+            &mut self.table,
+            &mut self.pts,
+        );
+        split_and_merge(&self.pts, &self.seg, &mut self.lines);
+        extract_features(
+            &self.pts,
+            &self.lines,
+            &self.seg,
+            &self.features,
+            &mut self.feats,
+        );
+
+        // Step 4. MAVLink yaw rate is clockwise positive; map yaw is counter-clockwise.
+        let prediction = match (self.cfg.gyro_prediction, att.yaw_rate) {
+            (true, Some(r)) if r.is_finite() => -r * dt,
+            _ => 0.0,
+        };
+        let hu = self.heading.update(&mut self.lines, prediction);
+        let mut est = Estimate {
+            t,
+            z: self.z,
+            vz: self.vz,
+            height_ok: self.height_ok,
+            heading_ok: hu.ok,
+            lines_used: hu.lines_used,
+            ..self.est
+        };
+        if !self.heading.initialized() {
+            // No wall yet: the map frame is not defined, stay at the origin.
+            self.est = est;
+            return est;
+        }
+        let psi = hu.psi;
+        to_map_points(&self.feats, psi, &mut self.cur_points);
+        to_map_lines(
+            &self.lines,
+            psi,
+            self.alpha,
+            self.cfg.line_angle_gate_deg.to_radians(),
+            &mut self.cur_lines,
+        );
+
+        // Steps 5-7.
+        let (mut points_matched, mut lines_matched) = (0, 0);
+        if self.reference.valid {
+            let pred = [
+                self.pos[0] + self.vel[0] * dt,
+                self.pos[1] + self.vel[1] * dt,
+            ];
+            let r = &self.reference;
+            let t_pred = [pred[0] - r.pos[0], pred[1] - r.pos[1]];
+            self.point_matches.clear();
+            self.line_matches.clear();
+            if self.weights.mode != TranslationMode::Lines {
+                self.assoc.points(
+                    &self.cur_points,
+                    &r.points,
+                    t_pred,
+                    &self.gates,
+                    &mut self.point_matches,
+                );
+            }
+            if self.weights.mode != TranslationMode::Points {
+                self.assoc.lines(
+                    &self.cur_lines,
+                    &r.lines,
+                    t_pred,
+                    &self.gates,
+                    &mut self.line_matches,
+                );
+            }
+            let outlier = 0.5 * self.gates.point.min(self.gates.line_offset);
+            let sol = odometry::solve(
+                &self.point_matches,
+                &self.line_matches,
+                &self.weights,
+                t_pred,
+                outlier,
+            );
+            let new_pos = [r.pos[0] + sol.t[0], r.pos[1] + sol.t[1]];
+            if dt > 0.0 {
+                let k = dt / (self.cfg.velocity_tau_s + dt);
+                for ((v, new), old) in self.vel.iter_mut().zip(new_pos).zip(self.pos) {
+                    *v += k * ((new - old) / dt - *v);
+                }
+            }
+            self.pos = new_pos;
+            points_matched = sol.points_used;
+            lines_matched = sol.lines_used;
+        }
+        if self.needs_new_reference(points_matched + lines_matched, psi) {
+            let r = &mut self.reference;
+            std::mem::swap(&mut r.points, &mut self.cur_points);
+            std::mem::swap(&mut r.lines, &mut self.cur_lines);
+            r.pos = self.pos;
+            r.psi = psi;
+            r.valid = true;
+        }
+
+        est.x = self.pos[0];
+        est.y = self.pos[1];
+        est.yaw = psi;
+        est.vx = self.vel[0];
+        est.vy = self.vel[1];
+        est.points_matched = points_matched;
+        est.lines_matched = lines_matched;
+        self.est = est;
+        est
+    }
+
+    /// Keyframe policy (DESIGN.md step 7, beyond the paper): keep the reference while it still
+    /// matches well and the vehicle is near it, so per-frame errors do not add up.
+    fn needs_new_reference(&self, matches: usize, psi: f64) -> bool {
+        let r = &self.reference;
+        if !r.valid || !self.cfg.keyframes {
+            return true;
+        }
+        let moved = (self.pos[0] - r.pos[0]).hypot(self.pos[1] - r.pos[1]);
+        matches < self.cfg.keyframe_min_matches
+            || moved > self.cfg.keyframe_max_distance_m
+            || wrap_pi(psi - r.psi).abs() > self.cfg.keyframe_max_turn_deg.to_radians()
     }
 
     /// Process one vertical scan; updates the height used by the next estimates.
     pub fn process_vertical(&mut self, scan: &Scan, att: Attitude) {
-        let _ = (scan, att);
-        unimplemented!()
+        let r = self.height.process(scan, att.roll, att.pitch);
+        self.height_ok = r.ok;
+        if !r.ok {
+            return; // hold the last height; the flag tells the caller
+        }
+        let t = scan.timestamp_s;
+        // The vertical scanner has its own clock: differences of its own stamps only.
+        if let Some(last) = self.last_vertical_t {
+            let dt = t - last;
+            if dt > 0.0
+                && dt
+                    <= self
+                        .cfg
+                        .scanner_loss_timeout_s
+                        .max(2.0 * self.height.period())
+            {
+                let k = dt / (self.cfg.vertical_velocity_tau_s + dt);
+                self.vz += k * ((r.height - self.z) / dt - self.vz);
+            } else {
+                self.vz = 0.0;
+            }
+        }
+        self.last_vertical_t = Some(t);
+        self.z = r.height;
+        self.est.z = self.z;
+        self.est.vz = self.vz;
+        self.est.height_ok = true;
     }
 
     /// The latest estimate (zero pose before the first frame).
     pub fn estimate(&self) -> Estimate {
-        unimplemented!()
+        let mut e = self.est;
+        e.height_ok = self.height_ok;
+        e
+    }
+
+    /// Lines of the last horizontal frame (body frame, level), for plotting and diagnostics.
+    pub fn lines(&self) -> &[Line] {
+        &self.lines
+    }
+
+    /// Point features of the last horizontal frame (body frame, level).
+    pub fn features(&self) -> &[PointFeature] {
+        &self.feats
     }
 }

@@ -6,7 +6,6 @@ from pathlib import Path
 import pytest
 from mcap.reader import make_reader
 
-from harness.process import NavigatorError
 from harness.run import RunOptions, find_scenario, run_scenario
 
 HOP = Path(__file__).parent / "data" / "hop.toml"
