@@ -59,6 +59,8 @@ def cast_rays(world: World, origins: np.ndarray, directions: np.ndarray,
 
 def _cast(world: World, o: np.ndarray, d: np.ndarray, max_range_m: float) -> RayHits:
     n = len(o)
+    if n == 0:
+        return RayHits(np.empty(0), np.empty(0, dtype=np.int8), np.empty(0, dtype=np.int8))
     best = np.full(n, np.inf)
     mat = np.full(n, -1, dtype=np.int8)
     cands_t: list[np.ndarray] = []
