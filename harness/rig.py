@@ -20,6 +20,7 @@ from emulators.scip.device import ScipDevice
 from harness.faults import FaultSchedule
 from harness.frames import scenario_map_frame
 from harness.judge import Evidence
+from harness.pilot import Pilot
 from harness.raycast import ScannerView
 from harness.record import Recorder
 from harness.scenario import Scenario
@@ -94,12 +95,15 @@ class Rig:
             self.vehicle,
             companion=f"serial:{link_dir / 'ttyS1'}",
             gcs=gcs,
-            position_source=position_source,
+            position_source="truth" if sc.estimate_only else position_source,
             on_companion_message=self._on_nav_message,
             tap=self._tap_mavlink,
             seed=_seed(seed, "stub"),
         )
         self.stub.attach(self.loop)
+        # Estimate-only: the harness flies the mission on the true state; the navigator localizes.
+        self.estimate_only = sc.estimate_only
+        self.pilot = Pilot(sc, self.stub) if sc.estimate_only else None
         self.mavlink_path = self.stub.links[0].link.path
 
         self.lidar_h = ScipDevice(
@@ -275,6 +279,8 @@ class Rig:
         return self.lidar_h.port.connects > 0 or self.stub.links[0].link.port.connects > 0
 
     def mission_done(self) -> bool:
+        if self.pilot is not None:
+            return self.pilot.done
         return self.stub.was_airborne and not self.stub.armed and self.vehicle.state.landed
 
     def progress(self) -> str:
@@ -310,6 +316,7 @@ class Rig:
             frames_dropped=self.lidar_h.scans_dropped + self.lidar_v.scans_dropped,
             bad_frames=self.stub.counters.bad_frames,
             sim_time_s=self.clock.now,
+            estimate_only=self.estimate_only,
         )
 
     def close(self) -> None:

@@ -40,6 +40,7 @@ DEFAULT_NAV = (
 EXIT_GRACE_S = 5.0
 # Consecutive lockstep stalls after which the navigator counts as not answering.
 MAX_CONSECUTIVE_STALLS = 3
+ESTIMATE_ONLY_DONE = "mission complete (estimate only: the harness flew, the navigator localized)"
 # Wall seconds a navigator gets to open its devices.
 OPEN_TIMEOUT_S = 20.0
 
@@ -163,7 +164,9 @@ def run_scenario(sc: Scenario, opts: RunOptions) -> RunResult:
             "alpha": f"{sc.navigator.alpha_deg:g}",
             "workdir": str(workdir),
         }
-        template = opts.nav or sc.navigator.command or DEFAULT_NAV
+        template = opts.nav or sc.navigator.command or (
+            DEFAULT_NAV + " --localize-only" if sc.estimate_only else DEFAULT_NAV
+        )
         env = {f"HIL_{k.upper()}": v for k, v in values.items()}
         nav = NavProcess(expand(template, values), env, workdir)
         recorder.add_metadata("navigator", {"template": template, "alpha": values["alpha"],
@@ -228,6 +231,8 @@ def _drive(sc: Scenario, rig: Rig, nav: NavProcess, quiet: bool) -> str:
             return f"navigator never opened its devices within {OPEN_TIMEOUT_S:g} s"
         if done_at is None and rig.mission_done():
             done_at = now
+            if rig.estimate_only:
+                return ESTIMATE_ONLY_DONE
         if done_at is not None and now - done_at > EXIT_GRACE_S:
             return "mission complete, navigator did not exit"
         if not quiet and loop.mode != "lockstep" and time.monotonic() - last_progress > 1.0:
@@ -257,12 +262,17 @@ def _finish(
 
         ev = Evidence(Trajectory.empty(), Trajectory.empty(), np.zeros((0, 3)),
                       math.radians(sc.navigator.alpha_deg))
-    ev.nav_exit = nav_exit if nav_exit is None or nav_exit >= 0 or "exited" in end_reason else None
+    # A navigator the harness ended itself (estimate-only, or after the mission) is not judged on
+    # that exit; one that ended on its own is.
+    ev.nav_exit = nav_exit if "exited" in end_reason else None
     ev.end_reason = end_reason
     verdict = judge(ev, _criteria(sc))
     verdict.lines.extend(extra_lines)
     if end_reason.startswith("navigator not answering") or end_reason.startswith("navigator never"):
         verdict.lines.append(Line("navigator_answers", "no", "yes", False, end_reason))
+    if end_reason == "mission complete, navigator did not exit":
+        verdict.lines.append(Line("navigator_exit", "still running", "exits 0 after landing", False,
+                                  f"still running {EXIT_GRACE_S:g} s after landing and disarming"))
     if end_reason.startswith("time limit"):
         verdict.lines.append(Line("ends_in_time", f">= {sc.time_limit_s:g} s", "mission ends", False, end_reason))
 
