@@ -11,7 +11,7 @@ import subprocess
 from collections.abc import Mapping
 from pathlib import Path
 
-PLACEHOLDERS = ("lidar_h", "lidar_v", "mavlink", "mission", "alpha", "workdir")
+PLACEHOLDERS = ("lidar_h", "lidar_v", "mavlink", "mission", "alpha", "rate", "workdir")
 
 
 class NavigatorError(Exception):

@@ -68,7 +68,8 @@ def replay(recording: Path, nav: str | None) -> int:
         workdir.mkdir()
         values = {"lidar_h": ports["lidar_h"].path, "lidar_v": ports["lidar_v"].path,
                   "mavlink": f"serial:{ports['mavlink'].path}:921600", "mission": str(mission),
-                  "alpha": navmeta.get("alpha", "90"), "workdir": str(workdir)}
+                  "alpha": navmeta.get("alpha", "90"), "rate": navmeta.get("rate", "40"),
+                  "workdir": str(workdir)}
         proc = NavProcess(expand(nav or navmeta.get("template") or DEFAULT_NAV, values), {}, workdir)
         proc.start()
         need: dict[str, int] = defaultdict(int)

@@ -34,7 +34,7 @@ REPO = Path(__file__).resolve().parent.parent
 ORTHONAV = REPO / "nav" / "target" / "release" / "orthonav"
 DEFAULT_NAV = (
     f"{ORTHONAV} --lidar-h {{lidar_h}} --lidar-v {{lidar_v}} --mavlink {{mavlink}} "
-    "--mission {mission} --alpha {alpha} --trajectory-out {workdir}/orthonav.tum"
+    "--mission {mission} --alpha {alpha} --rate {rate} --trajectory-out {workdir}/orthonav.tum"
 )
 # Sim seconds the navigator gets after landing and disarming to exit on its own.
 EXIT_GRACE_S = 5.0
@@ -162,6 +162,7 @@ def run_scenario(sc: Scenario, opts: RunOptions) -> RunResult:
             "mavlink": f"serial:{rig.mavlink_path}:921600",
             "mission": str(mission_file),
             "alpha": f"{sc.navigator.alpha_deg:g}",
+            "rate": f"{sc.devices.lidar_h.rate_hz:g}",
             "workdir": str(workdir),
         }
         template = opts.nav or sc.navigator.command or (
@@ -169,7 +170,7 @@ def run_scenario(sc: Scenario, opts: RunOptions) -> RunResult:
         )
         env = {f"HIL_{k.upper()}": v for k, v in values.items()}
         nav = NavProcess(expand(template, values), env, workdir)
-        recorder.add_metadata("navigator", {"template": template, "alpha": values["alpha"],
+        recorder.add_metadata("navigator", {"template": template, "alpha": values["alpha"], "rate": values["rate"],
                                             "mission": mission_file.read_text()})
         recorder.log(0.0, "harness", f"navigator: {nav.command_line}")
         nav.start()
@@ -213,7 +214,7 @@ def _drive(sc: Scenario, rig: Rig, nav: NavProcess, quiet: bool) -> str:
             # Let the loop take in whatever the navigator wrote last.
             for _ in range(3):
                 loop.run_once()
-            if done_at is not None and code == 0:
+            if code == 0 and (done_at is not None or rig.mission_done()):
                 return "mission complete, navigator exited 0"
             return f"navigator exited with status {code}"
         if rig.crash is not None:
