@@ -281,7 +281,8 @@ class Rig:
     def mission_done(self) -> bool:
         if self.pilot is not None:
             return self.pilot.done
-        return self.stub.was_airborne and not self.stub.armed and self.vehicle.state.landed
+        # Flew (the truth left the ground), then landed and disarmed.
+        return self.flight_start is not None and not self.stub.armed and self.vehicle.state.landed
 
     def progress(self) -> str:
         err = ""
