@@ -1,0 +1,258 @@
+"""SCIP command handlers: one function per command symbol, each turning a command line into the
+device's reply bytes and the state change it implies (SCIP_NOTES sections 1.4, 2 and 4).
+
+The handlers read and change a `ScipDevice` through its plain attributes; timing (when a reply is
+due) and streaming (the scan messages after an MD acknowledgement) live in `device.py`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import TYPE_CHECKING
+
+from emulators.scip import codec
+from emulators.scip.codec import frame, info_line
+
+if TYPE_CHECKING:
+    from emulators.scip.device import ScipDevice
+
+# Parameter length of each command (SCIP_NOTES 2): start(4) end(4) cluster(2) [interval(1)
+# count(2)] for the data commands.
+PARAM_LEN = {
+    "VV": 0, "PP": 0, "II": 0, "BM": 0, "QT": 0, "RS": 0,
+    "TM": 1, "SS": 6, "CR": 2, "HS": 1,
+    "GD": 10, "GS": 10, "GE": 10, "MD": 13, "MS": 13, "ME": 13,
+}  # fmt: skip
+# In time-adjust mode only these are served; anything else answers 0E, which is what urg_library
+# expects for QT there (SCIP_NOTES 1.4, pitfall 2). RS keeps TM mode (SCIP_NOTES 2.5). Serving
+# VV/PP/II there is INFERRED (the spec only says "other commands refused").
+TM_MODE_COMMANDS = frozenset({"TM", "VV", "PP", "II", "RS"})
+# Bit rates SS knows at all (SCIP_NOTES 2.7); the model's own subset decides 04.
+SS_RATES = frozenset({19200, 38400, 57600, 115200, 250000, 500000, 750000})
+
+Handler = Callable[["ScipDevice", bytes, bytes, float], bytes]
+
+
+def _digits(b: bytes) -> int | None:
+    return int(b) if b.isdigit() else None
+
+
+def execute(dev: ScipDevice, line: bytes, now: float) -> bytes:
+    """The reply to one command line (terminator and NULs already removed)."""
+    if dev.scip_version == "1.1":
+        return _execute_scip11(dev, line)
+    cmd, sep, tag = line.partition(b";")
+    if len(cmd) < 2:
+        # Too short to hold a command symbol: "insufficient parameters 2" (INFERRED, SCIP_NOTES
+        # 1.4 lists 0F without saying when it is used).
+        return frame(line, b"0F")
+    sym = cmd[:2].decode("latin-1")
+    if sym not in dev.model.commands or sym not in HANDLERS:
+        return frame(line, b"0E")  # unknown, or unsupported on this model (pitfall 11)
+    if sep and (bad := codec.tag_error(tag)) is not None:
+        return frame(line, bad)
+    if dev.time_adjust and sym not in TM_MODE_COMMANDS:
+        return frame(line, b"0E")
+    params = cmd[2:]
+    want = PARAM_LEN[sym]
+    if len(params) < want:
+        return frame(line, b"0C")  # too short ([SIM]'s rule, SCIP_NOTES 1.4)
+    if len(params) > want:
+        return frame(line, b"0D")  # longer, without a `;`
+    return HANDLERS[sym](dev, line, params, now)
+
+
+def _execute_scip11(dev: ScipDevice, line: bytes) -> bytes:
+    # SCIP_NOTES 4 and pitfall 12: SCIP2.0 switches; V answers like SCIP 1.1 (unsummed lines,
+    # INFERRED); anything else gets the one-character status E.
+    if line == b"SCIP2.0":
+        dev.scip_version = "2.0"
+        return codec.frame_scip11(line, b"0")
+    if line == b"V":
+        fields = [f"{k}:{v}".encode("latin-1") for k, v in dev.model.vv]
+        fields[3] = b"PROT:SCIP 1.1"
+        return codec.frame_scip11(line, b"0", fields)
+    return codec.frame_scip11(line, b"E")
+
+
+# --- information ------------------------------------------------------------------------------
+
+
+def _vv(dev: ScipDevice, line: bytes, params: bytes, now: float) -> bytes:
+    return frame(line, b"00", [info_line(k, v) for k, v in dev.model.vv])
+
+
+def _pp(dev: ScipDevice, line: bytes, params: bytes, now: float) -> bytes:
+    return frame(line, b"00", [info_line(k, v) for k, v in dev.model.pp])
+
+
+def _ii(dev: ScipDevice, line: bytes, params: bytes, now: float) -> bytes:
+    m = dev.model
+    if dev.motor_level == 0:
+        scsp = m.scsp_default
+    else:
+        # UNVERIFIED text, in the `<level>...(<rpm>[rpm])` form hokuyoaist parses; the emulated
+        # period stays at the standard speed (the real slow-down per level is not documented).
+        scsp = f"Level {dev.motor_level:02d}({m.scan_rpm}[rpm])"
+    if dev.error_code is not None:
+        stat = f"Abnormal state, error {dev.error_code:02d}"
+    else:
+        stat = m.stat_ok
+    fields = [
+        ("MODL", m.modl),
+        ("LASR", "ON" if dev.laser_on else "OFF"),
+        ("SCSP", scsp),
+        ("MESM", m.mesm if dev.laser_on else "IDLE"),  # IDLE when off, as [WIKI] shows
+        ("SBPS", m.sbps(dev.bitrate)),
+        ("TIME", f"{dev.timer_ms(now):06X}"),  # hex, same counter as TM1 (SCIP_NOTES 3.4)
+        ("STAT", stat),
+    ]
+    return frame(line, b"00", [info_line(k, v) for k, v in fields])
+
+
+# --- laser, reset, time -----------------------------------------------------------------------
+
+
+def _bm(dev: ScipDevice, line: bytes, params: bytes, now: float) -> bytes:
+    if dev.error_code is not None:
+        return frame(line, b"01")  # laser malfunction (SCIP_NOTES 2.3)
+    if dev.laser_on:
+        return frame(line, b"02")
+    dev.laser_on = True
+    return frame(line, b"00")
+
+
+def _qt(dev: ScipDevice, line: bytes, params: bytes, now: float) -> bytes:
+    dev.stop_stream()
+    dev.laser_on = False
+    return frame(line, b"00")
+
+
+def _rs(dev: ScipDevice, line: bytes, params: bytes, now: float) -> bytes:
+    # Laser off, default motor speed and bit rate, timer reset (SCIP_NOTES 2.5).
+    dev.stop_stream()
+    dev.laser_on = False
+    dev.motor_level = 0
+    dev.bitrate = dev.model.default_bitrate
+    dev.reset_timer(now)
+    return frame(line, b"00")
+
+
+def _tm(dev: ScipDevice, line: bytes, params: bytes, now: float) -> bytes:
+    code = params.decode("latin-1")
+    if code == "0":
+        if dev.time_adjust:
+            return frame(line, b"02")
+        dev.stop_stream()
+        dev.laser_on = False
+        dev.time_adjust = True
+        return frame(line, b"00")
+    if code == "1":
+        if not dev.time_adjust:
+            return frame(line, b"04")  # per the spec; [SIM] says real ones answer anyway
+        return frame(line, b"00", [codec.timestamp_line(dev.timer_ms(now))])
+    if code == "2":
+        if not dev.time_adjust:
+            return frame(line, b"03")
+        dev.time_adjust = False
+        return frame(line, b"00")
+    return frame(line, b"01")
+
+
+# --- link and motor ---------------------------------------------------------------------------
+
+
+def _ss(dev: ScipDevice, line: bytes, params: bytes, now: float) -> bytes:
+    rate = _digits(params)
+    if rate is None:
+        return frame(line, b"01")
+    if rate not in SS_RATES:
+        return frame(line, b"02")
+    if rate == dev.bitrate:
+        return frame(line, b"03")
+    if rate not in dev.model.bitrates:
+        return frame(line, b"04")
+    dev.bitrate = rate  # over USB this changes nothing on the link (SCIP_NOTES 2.7 note 3)
+    return frame(line, b"00")
+
+
+def _cr(dev: ScipDevice, line: bytes, params: bytes, now: float) -> bytes:
+    if not dev.model.cr_supported:
+        return frame(line, b"04")  # UTM-30LX: CR00 -> 04T (SCIP_NOTES 2.8, VERIFIED)
+    level = _digits(params)
+    if level is None:
+        return frame(line, b"01")
+    if level == 99:
+        level = 0
+    if level > 10:
+        return frame(line, b"02")
+    if level == dev.motor_level:
+        return frame(line, b"03")  # URG-04LX: CR00 -> 03S (VERIFIED)
+    dev.motor_level = level
+    return frame(line, b"00")
+
+
+def _hs(dev: ScipDevice, line: bytes, params: bytes, now: float) -> bytes:
+    if not dev.model.hs_supported:
+        return frame(line, b"03")
+    if params not in (b"0", b"1"):
+        return frame(line, b"01")
+    on = params == b"1"
+    if on == dev.high_sensitivity:
+        return frame(line, b"02")
+    dev.high_sensitivity = on
+    return frame(line, b"00")
+
+
+# --- measurement ------------------------------------------------------------------------------
+
+
+def _scan_params(dev: ScipDevice, params: bytes) -> tuple[bytes, tuple[int, ...]]:
+    """Check start/end/cluster[/interval/count]; returns (status, values). Codes 01-07 in the
+    order of SCIP_NOTES 2.12's MD table; end beyond the last step is 04, end < start 05."""
+    fields = [(params[0:4], b"01"), (params[4:8], b"02"), (params[8:10], b"03")]
+    if len(params) == 13:
+        fields += [(params[10:11], b"06"), (params[11:13], b"07")]
+    values = []
+    for text, code in fields:
+        v = _digits(text)
+        if v is None:
+            return code, ()
+        values.append(v)
+    start, end = values[0], values[1]
+    if end > dev.model.last_step:
+        return b"04", ()
+    if start > end:
+        return b"05", ()
+    return b"00", tuple(values)
+
+
+def _gd(dev: ScipDevice, line: bytes, params: bytes, now: float) -> bytes:
+    status, v = _scan_params(dev, params)
+    if status != b"00":
+        return frame(line, status)
+    if dev.error_code is not None:
+        return frame(line, b"%02d" % dev.error_code)
+    if not dev.laser_on:
+        return frame(line, b"10")  # "Laser is off" (SCIP_NOTES 2.11)
+    start, end, size = v
+    kind = line[1:2].decode("latin-1")
+    return frame(line, b"00", dev.single_scan_lines(kind, start, end, size, now))
+
+
+def _md(dev: ScipDevice, line: bytes, params: bytes, now: float) -> bytes:
+    status, v = _scan_params(dev, params)
+    if status != b"00":
+        return frame(line, status)
+    if dev.error_code is not None:
+        return frame(line, b"%02d" % dev.error_code)
+    start, end, size, skip, count = v
+    dev.start_stream(line[1:2].decode("latin-1"), line, start, end, size, skip, count, now)
+    return frame(line, b"00")
+
+
+HANDLERS: dict[str, Handler] = {
+    "VV": _vv, "PP": _pp, "II": _ii, "BM": _bm, "QT": _qt, "RS": _rs, "TM": _tm,
+    "SS": _ss, "CR": _cr, "HS": _hs,
+    "GD": _gd, "GS": _gd, "GE": _gd, "MD": _md, "MS": _md, "ME": _md,
+}  # fmt: skip

@@ -1,0 +1,161 @@
+"""Fault injection at the byte level, scheduled on simulated time (DESIGN section 6).
+
+`device.faults` is a `Faults`; each method takes `at` (simulated seconds; None = now) and runs
+from the device's own event schedule, so a fault lands at the same instant in every timing mode.
+Every fault that fires is appended to `log` for the recorder.
+"""
+
+from __future__ import annotations
+
+import heapq
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from emulators.scip.device import ScipDevice
+
+HEAD_LINES = 3  # echo, status, timestamp: the data lines of a scan message follow them
+
+
+@dataclass(frozen=True)
+class FaultEvent:
+    t: float
+    name: str
+    detail: str
+
+
+class Faults:
+    def __init__(self, device: ScipDevice, seed: int = 0) -> None:
+        self.dev = device
+        self.rng = np.random.default_rng([seed, 0x5C1F])  # its own stream: noise stays the same
+        self.log: list[FaultEvent] = []
+        self._heap: list[tuple[float, int, str, str, Callable[[float], None]]] = []
+        self._seq = 0
+        self.drop_pending = 0
+        self.corrupt_pending = 0
+        self.tear_pending = 0
+
+    # --- scheduling --------------------------------------------------------------------------
+
+    def _schedule(
+        self, at: float | None, name: str, detail: str, fn: Callable[[float], None]
+    ) -> None:
+        t = self.dev.now if at is None else at
+        heapq.heappush(self._heap, (t, self._seq, name, detail, fn))
+        self._seq += 1
+
+    def next_time(self) -> float | None:
+        return self._heap[0][0] if self._heap else None
+
+    def run_due(self, now: float) -> None:
+        while self._heap and self._heap[0][0] <= now + 1e-9:
+            t, _, name, detail, fn = heapq.heappop(self._heap)
+            self.log.append(FaultEvent(t, name, detail))
+            fn(t)
+
+    # --- the faults ----------------------------------------------------------------------------
+
+    def drop_scans(self, n: int = 1, *, at: float | None = None) -> None:
+        """The next `n` scan messages are lost (the remaining-scans count still runs down)."""
+        self._schedule(at, "drop_scans", str(n), lambda t: self._add("drop_pending", n))
+
+    def corrupt_next(self, n: int = 1, *, at: float | None = None) -> None:
+        """The next `n` scan messages each carry one data line with a wrong sum."""
+        self._schedule(at, "corrupt_next", str(n), lambda t: self._add("corrupt_pending", n))
+
+    def tear_next(self, n: int = 1, *, at: float | None = None) -> None:
+        """The next `n` scan messages stop in the middle of a data line (no empty line)."""
+        self._schedule(at, "tear_next", str(n), lambda t: self._add("tear_pending", n))
+
+    def insert_garbage(self, data: bytes | int = 16, *, at: float | None = None) -> None:
+        """Write `data` (or that many random bytes) between messages, as line noise would."""
+        blob = (
+            data
+            if isinstance(data, bytes)
+            else self.rng.integers(0, 256, data).astype(np.uint8).tobytes()
+        )
+        self._schedule(at, "insert_garbage", blob.hex(), lambda t: self.dev.emit(blob, t))
+
+    def stall(self, duration: float, *, at: float | None = None) -> None:
+        """No output for `duration` s: scans due meanwhile are lost, replies wait until after."""
+
+        def fire(t: float) -> None:
+            self.dev.stalled_until = max(self.dev.stalled_until, t + duration)
+
+        self._schedule(at, "stall", f"{duration}", fire)
+
+    def disconnect(self, duration: float, *, at: float | None = None) -> None:
+        """USB unplug: the pty and link vanish; after `duration` s a new pty appears at the same
+        link and the device starts again from power-on (re-enumeration power-cycles it)."""
+        if not duration > 0:
+            # The new master may reuse the old fd number; the loop must see the fd go away in
+            # between, or it would not register the new one with its selector.
+            raise ValueError(f"disconnect duration {duration!r}: expected > 0 s")
+
+        def replug(t: float) -> None:
+            self.dev.port.replug()
+            self.dev.power_on(t)
+
+        def unplug(t: float) -> None:
+            self.dev.port.unplug(t)
+            self.dev.stop_stream()
+            self._schedule(t + duration, "replug", "", replug)
+
+        self._schedule(at, "disconnect", f"{duration}", unplug)
+
+    def enter_error(
+        self, code: int = 50, *, at: float | None = None, duration: float | None = None
+    ) -> None:
+        """Hardware trouble (status 50-97, SCIP_NOTES 2.11/2.12): a running stream ends with one
+        message carrying `code`, data commands answer `code`, BM answers 01, II STAT says so."""
+        if not 21 <= code <= 97:
+            raise ValueError(f"error status {code}: expected 21..97")
+
+        def fire(t: float) -> None:
+            self.dev.error_code = code
+            if duration is not None:
+                self.clear_error(at=t + duration)
+
+        self._schedule(at, "enter_error", str(code), fire)
+
+    def clear_error(self, *, at: float | None = None) -> None:
+        self._schedule(at, "clear_error", "", lambda t: setattr(self.dev, "error_code", None))
+
+    def jump_time(self, ms: int, *, at: float | None = None) -> None:
+        """The timer jumps by `ms` (negative: backwards); TM1, II and scans all see it."""
+
+        def fire(t: float) -> None:
+            self.dev.time_offset_ms += ms
+
+        self._schedule(at, "jump_time", str(ms), fire)
+
+    def _add(self, counter: str, n: int) -> None:
+        setattr(self, counter, getattr(self, counter) + n)
+
+    # --- applied to each scan message ----------------------------------------------------------
+
+    def filter_scan(self, msg: bytes) -> bytes | None:
+        """The scan message as it goes out: None if dropped, else possibly corrupted or torn."""
+        if self.drop_pending:
+            self.drop_pending -= 1
+            return None
+        if self.corrupt_pending or self.tear_pending:
+            lines = msg.split(b"\n")
+            data = range(HEAD_LINES, len(lines) - 2)  # the data lines (before the two LFs)
+            if len(data) == 0:
+                return msg
+            k = int(self.rng.choice(data))
+            if self.corrupt_pending:
+                self.corrupt_pending -= 1
+                line = lines[k]
+                bad = ((line[-1] - 0x30 + 1 + int(self.rng.integers(0, 63))) & 0x3F) + 0x30
+                lines[k] = line[:-1] + bytes((bad,))
+                msg = b"\n".join(lines)
+            if self.tear_pending:
+                self.tear_pending -= 1
+                offset = sum(len(x) + 1 for x in lines[:k]) + len(lines[k]) // 2
+                msg = msg[:offset]
+        return msg
