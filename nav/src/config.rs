@@ -16,6 +16,16 @@ pub enum TranslationMode {
     Both,
 }
 
+/// How lines vote on heading (DESIGN.md section 5 step 4).
+#[derive(Debug, Clone, Copy, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "lowercase")]
+pub enum HeadingWeight {
+    /// By length, as the paper.
+    Length,
+    /// By the inverse variance of the line's direction: points times length squared.
+    Information,
+}
+
 /// A scanner's mount on the airframe (CONTRACT.md): body FLU <- scanner,
 /// R = Rz(yaw) * Ry(pitch) * Rx(roll).
 #[derive(Debug, Clone, Copy, Deserialize, PartialEq)]
@@ -59,6 +69,8 @@ pub struct Config {
     pub jump_per_m: f64,
     /// Split while the largest perpendicular distance to the chord exceeds this, metres.
     pub split_threshold_m: f64,
+    /// Growth of the split threshold per metre of range (range noise grows with range).
+    pub split_per_m: f64,
     /// Merge adjacent segments whose directions differ by less than this, degrees ...
     pub merge_angle_deg: f64,
     /// ... and whose offsets (Hesse d) differ by less than this, metres.
@@ -82,6 +94,8 @@ pub struct Config {
     pub heading_outlier_deg: f64,
     /// Lines shorter than this do not vote on heading, metres.
     pub heading_min_line_m: f64,
+    /// How lines vote on the heading consensus.
+    pub heading_weight: HeadingWeight,
     /// Predict the heading with the autopilot's yaw rate before reading the walls.
     pub gyro_prediction: bool,
 
@@ -177,9 +191,10 @@ impl Default for Config {
             },
             floor_clearance_m: 0.15,
             floor_filter_min_height_m: 0.4,
-            jump_base_m: 0.15,
+            jump_base_m: 0.2,
             jump_per_m: 0.05,
-            split_threshold_m: 0.05,
+            split_threshold_m: 0.12,
+            split_per_m: 0.005,
             merge_angle_deg: 4.0,
             merge_offset_m: 0.08,
             min_segment_points: 6,
@@ -189,6 +204,7 @@ impl Default for Config {
             feature_min_incidence_deg: 15.0,
             heading_outlier_deg: 4.0,
             heading_min_line_m: 0.4,
+            heading_weight: HeadingWeight::Information,
             gyro_prediction: true,
             point_gate_m: 0.3,
             line_angle_gate_deg: 6.0,
@@ -270,6 +286,41 @@ impl Config {
                 "dmin_m: expected 0 <= dmin_m < dmax_m, got {}",
                 self.dmin_m
             ));
+        }
+        let non_negative = [
+            ("dmin_m", self.dmin_m),
+            ("jump_base_m", self.jump_base_m),
+            ("jump_per_m", self.jump_per_m),
+            ("split_per_m", self.split_per_m),
+            ("merge_angle_deg", self.merge_angle_deg),
+            ("merge_offset_m", self.merge_offset_m),
+            ("min_segment_length_m", self.min_segment_length_m),
+            ("corner_angle_tol_deg", self.corner_angle_tol_deg),
+            ("corner_max_gap_m", self.corner_max_gap_m),
+            ("feature_min_incidence_deg", self.feature_min_incidence_deg),
+            ("heading_outlier_deg", self.heading_outlier_deg),
+            ("heading_min_line_m", self.heading_min_line_m),
+            ("line_angle_gate_deg", self.line_angle_gate_deg),
+            ("line_offset_gate_m", self.line_offset_gate_m),
+            ("line_min_overlap_m", self.line_min_overlap_m),
+            ("keyframe_max_distance_m", self.keyframe_max_distance_m),
+            ("keyframe_max_turn_deg", self.keyframe_max_turn_deg),
+            ("point_weight", self.point_weight),
+            ("line_weight_per_m", self.line_weight_per_m),
+            ("degeneracy_ratio", self.degeneracy_ratio),
+            ("floor_clearance_m", self.floor_clearance_m),
+            ("floor_filter_min_height_m", self.floor_filter_min_height_m),
+            ("floor_max_tilt_deg", self.floor_max_tilt_deg),
+            ("floor_group_m", self.floor_group_m),
+            ("floor_min_length_m", self.floor_min_length_m),
+            ("rpt_xy_zeta", self.rpt_xy_zeta),
+            ("rpt_xy_ki", self.rpt_xy_ki),
+            ("rpt_z_zeta", self.rpt_z_zeta),
+        ];
+        for (key, v) in non_negative {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(format!("{key}: expected a number >= 0, got {v}"));
+            }
         }
         if self.min_segment_points < 2 {
             return Err("min_segment_points: expected at least 2".to_string());

@@ -74,6 +74,18 @@ impl Rpt {
     /// One control step of `dt` seconds from the current estimate (position, velocity).
     pub fn update(&mut self, dt: f64, r: &RefPoint, p: [f64; 3], v: [f64; 3]) -> Command {
         let dt = if dt.is_finite() && dt > 0.0 { dt } else { 0.0 };
+        let finite = |a: &[f64; 3]| a.iter().all(|v| v.is_finite());
+        if !(finite(&r.p) && finite(&r.v) && finite(&r.a) && finite(&p) && finite(&v)) {
+            // A bad estimate or reference must not wind NaN into the integrators: level
+            // off and hold altitude until inputs are numbers again.
+            let yaw = if r.yaw.is_finite() { r.yaw } else { 0.0 };
+            return Command {
+                ax: 0.0,
+                ay: 0.0,
+                vz: 0.0,
+                yaw,
+            };
+        }
         let e = [r.p[0] - p[0], r.p[1] - p[1], r.p[2] - p[2]];
         let [ki, kp, kd] = self.xy;
         let law = |i: &[f64; 3], k: usize| ki * i[k] + kp * e[k] + kd * (r.v[k] - v[k]) + r.a[k];
@@ -333,5 +345,18 @@ mod tests {
         c.reset();
         let u = c.update(0.0, &RefPoint::default(), [0.0; 3], [0.0; 3]);
         assert_eq!((u.ax, u.ay, u.vz), (0.0, 0.0, 0.0));
+    }
+
+    #[test]
+    fn nan_inputs_do_not_poison_the_integrators() {
+        let mut c = Rpt::new(&Config::default());
+        let r = RefPoint {
+            p: [1.0, 0.0, 1.0],
+            ..RefPoint::default()
+        };
+        let u = c.update(0.1, &r, [f64::NAN, 0.0, 0.0], [0.0; 3]);
+        assert_eq!((u.ax, u.ay, u.vz), (0.0, 0.0, 0.0));
+        let u = c.update(0.0, &r, [0.0; 3], [0.0; 3]);
+        assert!(u.ax.is_finite() && u.vz.is_finite() && u.ax > 0.0);
     }
 }

@@ -121,7 +121,7 @@ mod tests {
     fn height_at(w: &World, pose: Pose) -> HeightResult {
         let cfg = Config::default();
         let g = ScanGeometry::urg04lx();
-        let scan = w.scan(&g, &cfg.vertical_mount, &pose, 0.0, 0.005, 3);
+        let scan = w.scan(&g, &cfg.vertical_mount, &pose, 0.0, 0.02, 3);
         // the synthetic pose is FLU; the estimator takes MAVLink angles (pitch sign flipped)
         HeightEstimator::new(&cfg, g).process(&scan, pose.roll, -pose.pitch)
     }

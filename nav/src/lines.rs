@@ -28,8 +28,11 @@ pub struct Line {
     pub end: usize,
     /// Cluster (run between range jumps) the segment belongs to.
     pub cluster: usize,
-    /// Set by heading tracking: the line lies on the alpha grid (not an outlier wall).
+    /// Set by heading tracking: the line lies on the alpha grid (not an outlier wall), within
+    /// the outlier gate or its own direction noise, whichever is wider.
     pub on_grid: bool,
+    /// Set by heading tracking: within the outlier gate itself.
+    pub grid_inlier: bool,
 }
 
 impl Line {
@@ -91,6 +94,7 @@ pub fn fit_line(pts: &[BeamPoint], start: usize, end: usize, cluster: usize) -> 
         end,
         cluster,
         on_grid: false,
+        grid_inlier: false,
     }
 }
 
@@ -107,8 +111,11 @@ pub struct PointFeature {
     pub kind: FeatureKind,
     /// Distance from the scanner, metres (weights fall with it).
     pub range: f64,
-    /// Not a physical edge (shadow of a nearer object, scan border, dropped beams): skip.
+    /// Not a reliable physical edge (shadow of a nearer object, scan border, dropped beams,
+    /// grazing incidence, a line off the grid): association skips it.
     pub occluded: bool,
+    /// Index of the line it ends (the first of the two for a corner).
+    pub line: usize,
 }
 
 /// Feature extraction thresholds in radians and metres.
@@ -149,15 +156,18 @@ fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
     (a[0] - b[0]).hypot(a[1] - b[1])
 }
 
-/// Whether the end of a segment at point `i` borders nothing reliable on the side of `j`
-/// (`None` = the scan's border).
+/// Whether the end of a segment at point `i` is no reliable physical edge, looking at its
+/// neighbour `j` (`None` = the scan's border). Only a range jump to a farther background is
+/// one: a nearer neighbour casts the shadow that ends this segment, dropped beams leave the
+/// neighbour unknown, and an end inside a continuous surface (no jump, no corner) is where the
+/// split happened to cut a curve or a shallow bend, which moves with the viewpoint.
 fn occluded_edge(pts: &[BeamPoint], i: usize, j: Option<usize>, sp: &SegParams) -> bool {
     let Some(j) = j else { return true };
     let (a, b) = (&pts[i], &pts[j]);
     if a.index.abs_diff(b.index) > MAX_INDEX_GAP {
-        return true; // dropped beams: the neighbour is unknown
+        return true;
     }
-    is_jump(a, b, sp) && b.range < a.range
+    !is_jump(a, b, sp) || b.range < a.range
 }
 
 /// Step 3's point features: corners where adjacent segments of one cluster meet near a
@@ -180,6 +190,7 @@ pub fn extract_features(
             let prev = l.start.checked_sub(1);
             out.push(end_point(
                 l.p0,
+                k,
                 grazing(l, l.p0) || occluded_edge(pts, l.start, prev, sp),
             ));
         }
@@ -202,6 +213,7 @@ pub fn extract_features(
                     kind: FeatureKind::Corner,
                     range: x[0].hypot(x[1]),
                     occluded: false,
+                    line: k,
                 });
                 start_used = true;
             }
@@ -209,6 +221,7 @@ pub fn extract_features(
                 let next = (l.end < pts.len()).then_some(l.end);
                 out.push(end_point(
                     l.p1,
+                    k,
                     grazing(l, l.p1) || occluded_edge(pts, l.end - 1, next, sp),
                 ));
             }
@@ -216,12 +229,30 @@ pub fn extract_features(
     }
 }
 
-fn end_point(p: [f64; 2], occluded: bool) -> PointFeature {
+fn end_point(p: [f64; 2], line: usize, occluded: bool) -> PointFeature {
     PointFeature {
         p,
         kind: FeatureKind::EndPoint,
         range: p[0].hypot(p[1]),
         occluded,
+        line,
+    }
+}
+
+/// After heading tracking: point features off the alpha grid are dropped from association.
+/// A round pillar splits into two facets whose "corner" and ends float in front of it and move
+/// with the viewpoint; a slanted screen is clutter in a world of grid walls. A corner needs
+/// both of its lines on the grid, an end point its own.
+pub fn flag_off_grid_features(lines: &[Line], feats: &mut [PointFeature]) {
+    let on = |k: usize| lines.get(k).is_some_and(|l| l.grid_inlier);
+    for f in feats.iter_mut() {
+        let grid = match f.kind {
+            FeatureKind::Corner => on(f.line) && on(f.line + 1),
+            FeatureKind::EndPoint => on(f.line),
+        };
+        if !grid {
+            f.occluded = true;
+        }
     }
 }
 

@@ -6,6 +6,11 @@
 //!
 //! Every buffer lives in the `Localizer` and is cleared, not reallocated, per frame; the
 //! reference frame's buffers are swapped with the current ones when a keyframe is taken.
+//!
+//! Beyond the paper: beams are de-skewed to the scan's timestamp with the yaw rate and velocity
+//! (`Config::deskew`); horizontal beams that hit the floor under tilt are dropped once the
+//! height is known (`floor_clearance_m`); point features must sit on grid lines (always);
+//! association runs against a keyframe (`keyframes`, off = the paper's frame to frame).
 
 use crate::association::{
     to_map_lines, to_map_points, Associator, Gates, LineMatch, MapLine, MapPoint, PointMatch,
@@ -13,7 +18,7 @@ use crate::association::{
 use crate::config::{Config, TranslationMode};
 use crate::heading::HeadingTracker;
 use crate::height::HeightEstimator;
-use crate::lines::{extract_features, FeatureParams, Line, PointFeature};
+use crate::lines::{extract_features, flag_off_grid_features, FeatureParams, Line, PointFeature};
 use crate::modop::wrap_pi;
 use crate::odometry::{self, Weights};
 use crate::scan::{scan_to_points, BeamPoint, BeamTable, Plane, Projection, Scan, ScanGeometry};
@@ -25,25 +30,35 @@ use crate::segmentation::{split_and_merge, SegParams};
 pub struct Attitude {
     pub roll: f64,
     pub pitch: f64,
+    /// None when the autopilot has not sent one: no gyro prediction, no rotation de-skew.
     pub yaw_rate: Option<f64>,
 }
 
 /// The estimate after a horizontal frame, in the map frame (FLU-style, metres, radians).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Estimate {
+    /// Timestamp of the horizontal scan (the scanner's clock, seconds): the pose holds at the
+    /// sweep's start, every beam having been de-skewed to it.
     pub t: f64,
+    /// Position of the body origin in the map frame, metres.
     pub x: f64,
     pub y: f64,
+    /// Height of the body origin above the floor (latest vertical scan), metres.
     pub z: f64,
+    /// Heading, counter-clockwise from map x, (-pi, pi].
     pub yaw: f64,
+    /// Velocity in the map frame (filtered differences of positions), m/s.
     pub vx: f64,
     pub vy: f64,
+    /// Vertical velocity (filtered differences of heights on the vertical scanner's clock).
     pub vz: f64,
     /// False when heading coasted (no usable line) this frame.
     pub heading_ok: bool,
     /// False when no floor was identified in the latest vertical scan.
     pub height_ok: bool,
+    /// Lines that agreed on the heading this frame.
     pub lines_used: usize,
+    /// Point and line matches that entered the position solution.
     pub points_matched: usize,
     pub lines_matched: usize,
 }
@@ -105,10 +120,11 @@ impl Localizer {
                 line_offset: cfg.line_offset_gate_m,
                 line_overlap: cfg.line_min_overlap_m,
             },
-            heading: HeadingTracker::new(
+            heading: HeadingTracker::with_weighting(
                 cfg.alpha(),
                 cfg.heading_outlier_deg.to_radians(),
                 cfg.heading_min_line_m,
+                cfg.heading_weight,
             ),
             height: HeightEstimator::new(cfg, vertical),
             assoc: Associator::default(),
@@ -211,7 +227,8 @@ impl Localizer {
         };
         let hu = self.heading.update(&mut self.lines, prediction);
         let mut est = Estimate {
-            t,
+            // a timestamp that is no number keeps the last one (the frame still counts)
+            t: if t.is_finite() { t } else { self.est.t },
             z: self.z,
             vz: self.vz,
             height_ok: self.height_ok,
@@ -225,6 +242,7 @@ impl Localizer {
             return est;
         }
         let psi = hu.psi;
+        flag_off_grid_features(&self.lines, &mut self.feats);
         to_map_points(&self.feats, psi, &mut self.cur_points);
         to_map_lines(
             &self.lines,
@@ -271,7 +289,13 @@ impl Localizer {
                 t_pred,
                 outlier,
             );
-            let new_pos = [r.pos[0] + sol.t[0], r.pos[1] + sol.t[1]];
+            // Never let a degenerate solve poison the state: fall back to the prediction.
+            let t_sol = if sol.t.iter().all(|v| v.is_finite()) {
+                sol.t
+            } else {
+                t_pred
+            };
+            let new_pos = [r.pos[0] + t_sol[0], r.pos[1] + t_sol[1]];
             if dt > 0.0 {
                 let k = dt / (self.cfg.velocity_tau_s + dt);
                 for ((v, new), old) in self.vel.iter_mut().zip(new_pos).zip(self.pos) {
@@ -303,16 +327,39 @@ impl Localizer {
     }
 
     /// Keyframe policy (DESIGN.md step 7, beyond the paper): keep the reference while it still
-    /// matches well and the vehicle is near it, so per-frame errors do not add up.
+    /// matches well and the vehicle is near it, so per-frame errors do not add up. A frame with
+    /// nothing usable never becomes the reference (the next frame would have nothing to match),
+    /// and too few matches only replace it when this frame offers more (a corridor's two walls
+    /// are all there is).
     fn needs_new_reference(&self, matches: usize, psi: f64) -> bool {
         let r = &self.reference;
-        if !r.valid || !self.cfg.keyframes {
+        if !r.valid {
+            return true;
+        }
+        let available = self.usable_features();
+        if available == 0 {
+            return false;
+        }
+        if !self.cfg.keyframes {
             return true;
         }
         let moved = (self.pos[0] - r.pos[0]).hypot(self.pos[1] - r.pos[1]);
-        matches < self.cfg.keyframe_min_matches
+        (matches < self.cfg.keyframe_min_matches && available > matches)
             || moved > self.cfg.keyframe_max_distance_m
             || wrap_pi(psi - r.psi).abs() > self.cfg.keyframe_max_turn_deg.to_radians()
+    }
+
+    /// Features of this frame that the translation mode can match.
+    fn usable_features(&self) -> usize {
+        let points = match self.weights.mode {
+            TranslationMode::Lines => 0,
+            _ => self.cur_points.iter().filter(|p| !p.occluded).count(),
+        };
+        let lines = match self.weights.mode {
+            TranslationMode::Points => 0,
+            _ => self.cur_lines.len(),
+        };
+        points + lines
     }
 
     /// Process one vertical scan; updates the height used by the next estimates.

@@ -64,7 +64,9 @@ impl Leg {
     fn at(&self, t: f64) -> RefPoint {
         let (s, v, a) = self.profile(t);
         let d = self.dir;
-        let progress = if self.duration > self.t_move || self.dist <= 0.0 {
+        let progress = if self.duration <= 1e-9 {
+            1.0 // a waypoint on the start point with the same yaw: nothing to do
+        } else if self.duration > self.t_move || self.dist <= 0.0 {
             (t / self.duration).clamp(0.0, 1.0)
         } else {
             s / self.dist
@@ -267,5 +269,26 @@ mod tests {
         assert!(
             (r2.duration() - (2.0 * std::f64::consts::PI - 4.0) / DEFAULT_YAW_RATE).abs() < 1e-9
         );
+    }
+
+    #[test]
+    fn degenerate_missions_stay_finite() {
+        let here = wp(1.0, 2.0, 1.0, 0.5, 0.5, 0.0);
+        let r = Reference::new([1.0, 2.0, 1.0], 0.5, &[here, here], 0.5);
+        assert_eq!(r.duration(), 0.0);
+        for t in [-1.0, 0.0, 1.0, f64::NAN] {
+            let m = r.at(t);
+            assert_eq!((m.p, m.v, m.yaw), ([1.0, 2.0, 1.0], [0.0; 3], 0.5));
+        }
+        // bad speeds and limits fall back instead of making NaN
+        let r = Reference::new(
+            [0.0; 3],
+            0.0,
+            &[wp(1.0, 0.0, 0.0, 0.0, 0.0, f64::NAN)],
+            -1.0,
+        );
+        assert!(r.duration().is_finite() && r.at(0.5 * r.duration()).p[0].is_finite());
+        let r = Reference::new([0.0; 3], 0.0, &[], 0.5);
+        assert_eq!(r.at(3.0).p, [0.0; 3]);
     }
 }

@@ -244,9 +244,13 @@ pub fn scan_to_points(
         let mut q = [q[0] + offset[0], q[1] + offset[1], q[2] + offset[2]];
         if deskew {
             // The vehicle had turned by w*dt and moved by v*dt when this beam was taken.
-            // |w*dt| < 0.1 rad: a third-order sine and cosine are exact to 1e-6.
+            // Below 0.1 rad a third-order sine and cosine are exact to 1e-6 and much cheaper.
             let a = yaw_rate * dt;
-            let (sa, ca) = (a - a * a * a / 6.0, 1.0 - 0.5 * a * a);
+            let (sa, ca) = if a.abs() < 0.1 {
+                (a - a * a * a / 6.0, 1.0 - 0.5 * a * a)
+            } else {
+                a.sin_cos()
+            };
             q = [
                 ca * q[0] - sa * q[1] + velocity[0] * dt,
                 sa * q[0] + ca * q[1] + velocity[1] * dt,
@@ -371,7 +375,7 @@ pub mod synth {
         }
 
         /// One scan of the scanner on `mount` at `pose`, every step from amin to amax, ranges
-        /// with uniform noise of +-`noise_m` (deterministic in `seed`), misses as error code 1.
+        /// with Gaussian noise of standard deviation `noise_m` (deterministic in `seed`), misses as error code 1.
         pub fn scan(
             &self,
             geom: &ScanGeometry,
@@ -407,10 +411,15 @@ pub mod synth {
                 let o = [o[0] + pose.x, o[1] + pose.y, o[2] + pose.z];
                 let th = geom.angle_of(step, 1, 0);
                 let d = mat_vec(&body, mat_vec(&m, [th.cos(), th.sin(), 0.0]));
-                rng ^= rng << 13;
-                rng ^= rng >> 7;
-                rng ^= rng << 17;
-                let u = (rng >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0;
+                // Gaussian noise by Box-Muller from two xorshift draws.
+                let mut draw = || {
+                    rng ^= rng << 13;
+                    rng ^= rng >> 7;
+                    rng ^= rng << 17;
+                    ((rng >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+                };
+                let (u1, u2) = (draw(), draw());
+                let u = (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos();
                 let v = match self.cast(o, d) {
                     Some(r) => {
                         let mm = ((r + u * noise_m) * 1000.0).round();

@@ -18,6 +18,7 @@ pub struct SegParams {
     pub jump_base: f64,
     pub jump_per_m: f64,
     pub split: f64,
+    pub split_per_m: f64,
     pub merge_angle: f64,
     pub merge_offset: f64,
     pub min_points: usize,
@@ -30,11 +31,20 @@ impl SegParams {
             jump_base: c.jump_base_m,
             jump_per_m: c.jump_per_m,
             split: c.split_threshold_m,
+            split_per_m: c.split_per_m,
             merge_angle: c.merge_angle_deg.to_radians(),
             merge_offset: c.merge_offset_m,
             min_points: c.min_segment_points,
             min_length: c.min_segment_length_m,
         }
+    }
+}
+
+impl SegParams {
+    /// Split threshold at `range`: range noise grows with range (UTM-30LX: 30 mm to 10 m, 50 mm
+    /// beyond; URG-04LX: 1 % of range), and a threshold below ~4 sigma splits straight walls.
+    pub fn split_at(&self, range: f64) -> f64 {
+        self.split + self.split_per_m * range
     }
 }
 
@@ -87,7 +97,7 @@ fn split(
             }
         }
     }
-    if worst.0 > sp.split {
+    if worst.0 > sp.split_at(pts[worst.1].range) {
         split(pts, start, worst.1 + 1, cluster, sp, out);
         split(pts, worst.1, end, cluster, sp, out);
     } else {
@@ -112,7 +122,8 @@ fn merge(pts: &[BeamPoint], sp: &SegParams, lines: &mut Vec<Line>) {
         let adjacent = l.cluster == m.cluster && m.start <= l.end;
         if same || adjacent {
             let f = fit_line(pts, l.start, m.end, l.cluster);
-            if f.max_dev < sp.split || (same && f.rms < 0.5 * sp.split) {
+            let thr = sp.split_at(pts[l.start].range.max(pts[m.end - 1].range));
+            if f.max_dev < thr || (same && f.rms < 0.5 * thr) {
                 lines[w] = f;
                 continue;
             }
@@ -162,7 +173,8 @@ mod tests {
             z: 1.0,
             ..Pose::default()
         };
-        let pts = points_of(&w, &pose, 0.005);
+        // 30 mm: the UTM-30LX data sheet's accuracy, as the emulator adds it.
+        let pts = points_of(&w, &pose, 0.03);
         let c = Config::default();
         let sp = SegParams::from_config(&c);
         let mut lines = Vec::new();
@@ -170,7 +182,7 @@ mod tests {
         let want = [(0.0, 6.0), (90.0, 2.5), (180.0, 2.0), (-90.0, 2.5)];
         for (a, d) in want {
             let hit = lines.iter().any(|l| {
-                paper_mod(l.a - f64::to_radians(a), 2.0 * PI).abs() < 0.01 && (l.d - d).abs() < 0.01
+                paper_mod(l.a - f64::to_radians(a), 2.0 * PI).abs() < 0.05 && (l.d - d).abs() < 0.03
             });
             assert!(hit, "wall a={a} d={d} not found in {lines:?}");
         }
@@ -191,7 +203,7 @@ mod tests {
             assert!(
                 corners
                     .iter()
-                    .any(|f| (f.p[0] - want[0]).hypot(f.p[1] - want[1]) < 0.03),
+                    .any(|f| (f.p[0] - want[0]).hypot(f.p[1] - want[1]) < 0.05),
                 "corner {want:?} missing: {corners:?}"
             );
         }
