@@ -102,7 +102,6 @@ class Pilot:
         self.start_s = start_s
         self.legs = mission_legs(sc, start_s)
         self.done = False
-        self._spin_yaw: float | None = None
         self._control = stub.vehicle.pre_step  # the stub's outer loop
         stub.vehicle.pre_step = self._pre_step
 
@@ -126,11 +125,11 @@ class Pilot:
         stub, v = self.stub, self.stub.vehicle
         if t >= self.start_s and not self.done:
             p, vel, acc, yaw, finished = self._reference(t)
-            rate = self.spin_yaw_rate(t)
-            if rate or self._spin_yaw is not None:
-                self._spin_yaw = (v.state.yaw if self._spin_yaw is None else self._spin_yaw) + rate * v.p.dt
-                yaw = self._spin_yaw
-                v.force_yaw(yaw)  # kinematic: beyond any airframe's yaw-rate limit on purpose
+            if self.sc.spin is not None:
+                # Kinematic: beyond any airframe's yaw-rate limit on purpose. The heading is the
+                # vehicle's own, so a `force_yaw` fault (a jump between two frames) stays put.
+                yaw = v.state.yaw + self.spin_yaw_rate(t) * v.p.dt
+                v.force_yaw(yaw)
             if not stub.armed:
                 stub.set_mode(modes.OFFBOARD, 0, t, "estimate-only pilot")
                 stub.set_armed(True, t, "estimate-only pilot")

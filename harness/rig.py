@@ -8,6 +8,7 @@ collisions, and at the end hands the judge its evidence. It knows nothing of pro
 from __future__ import annotations
 
 import math
+import time
 from pathlib import Path
 
 import numpy as np
@@ -31,6 +32,8 @@ TRUTH_RATE_HZ = 50.0
 CRASH_SINK_MPS = 1.5
 # The reconstructed map keeps every n-th scan and every m-th beam (the picture, not the score).
 MAP_SCAN_EVERY, MAP_BEAM_EVERY = 8, 3
+# Wall seconds the lockstep start waits for a navigator to open the vertical scanner.
+VERTICAL_GRACE_S = 3.0
 
 
 def _seed(base: int, name: str) -> int:
@@ -74,6 +77,8 @@ class Rig:
         self._last_scan_xy: np.ndarray | None = None
         self._map_points: list[np.ndarray] = []
         self._closed = False
+        self._gate_wall0: float | None = None
+        self._scan_time: float | None = None
 
         a = sc.airframe
         params = AirframeParams(
@@ -162,7 +167,8 @@ class Rig:
         if kind == "VISION_POSITION_ESTIMATE":
             # NED-style map frame at the MAVLink boundary (CONTRACT.md): back to the map frame.
             x, y, z, yaw = msg.x, -msg.y, -msg.z, -msg.yaw
-            self.est_rows.append((now, x, y, z, yaw))
+            # Stamped with the time of the scan it answers (the latest one written).
+            self.est_rows.append((self._scan_time if self._scan_time is not None else now, x, y, z, yaw))
             self._answers += 1
             w = self.frame.map_to_world(np.array([x, y, z]))
             self.rec.pose("/estimate/pose", now, "world", tuple(w), (0.0, 0.0, float(self.frame.yaw_map_to_world(yaw))))
@@ -196,6 +202,13 @@ class Rig:
 
     def _on_scan_h(self, dev: ScipDevice, now: float) -> None:
         self._scan_count += 1
+        # An estimate is judged against the pose when its scan was taken: the moment the sweep
+        # passed the scanner's front (the sweep ended `now`). Truth is taken there exactly, not
+        # interpolated across a shove or a yaw step between two samples.
+        m = dev.model
+        self._scan_time = now - m.period_s + m.period_s * m.afrt / m.ares
+        p = self.vehicle.pose_at(np.array([self._scan_time]))[0]
+        self._truth_at(self._scan_time, p)
         got = self._scan_ranges(dev)
         if got is not None:
             r, ang = got
@@ -221,11 +234,14 @@ class Rig:
             self.rec.laser_scan("/lidar_v/scan", now, "lidar_v", float(ang[0]), float(ang[-1]),
                                 np.where(np.isfinite(r), r, 0.0).tolist())
 
-    def _sample(self, now: float) -> None:
-        p = self.vehicle.pose()
+    def _truth_at(self, t: float, p: np.ndarray) -> None:
         m = self.frame.world_to_map(p[:3])
         yaw_m = float(self.frame.yaw_world_to_map(p[5]))
-        self.truth_rows.append((now, float(m[0]), float(m[1]), float(m[2]), yaw_m))
+        self.truth_rows.append((t, float(m[0]), float(m[1]), float(m[2]), yaw_m))
+
+    def _sample(self, now: float) -> None:
+        p = self.vehicle.pose()
+        self._truth_at(now, p)
         if self.flight_start is None and p[2] - self.sc.world.floor_m > 0.3:
             self.flight_start = now
         self.rec.pose("/truth/pose", now, "world", tuple(p[:3]), tuple(p[3:]))
@@ -256,11 +272,15 @@ class Rig:
         return not required and dev.port.connects == 0
 
     def devices_ready(self) -> bool:
-        """Whether the navigator has its devices running: both streams (the vertical one only if
-        it ever opened it) and the autopilot link."""
+        """Whether the navigator has its devices running: both streams and the autopilot link.
+        A navigator that has not opened the vertical scanner within VERTICAL_GRACE_S of wall time
+        is taken not to use it (only its start then depends on this machine's speed)."""
+        if self._gate_wall0 is None:
+            self._gate_wall0 = time.monotonic()
+        v_required = time.monotonic() - self._gate_wall0 < VERTICAL_GRACE_S
         return (
             self._scanner_ready(self.lidar_h, True)
-            and self._scanner_ready(self.lidar_v, False)
+            and self._scanner_ready(self.lidar_v, v_required)
             and self.stub.links[0].link.port.connected
         )
 
@@ -304,7 +324,7 @@ class Rig:
     def evidence(self) -> Evidence:
         dropped = {"lidar_h": self.lidar_h.port.dropped_bytes, "lidar_v": self.lidar_v.port.dropped_bytes}
         return Evidence(
-            truth=Trajectory.from_rows(self.truth_rows),
+            truth=Trajectory.from_rows(sorted(dict((r[0], r) for r in self.truth_rows).values())),
             estimate=Trajectory.from_rows(self.est_rows),
             mission_path=self.mission_path(),
             alpha_rad=self.alpha,
