@@ -2,7 +2,6 @@
 stays within tolerance of its golden run; and a golden check can fail."""
 
 import shutil
-from pathlib import Path
 
 import numpy as np
 import pytest
