@@ -36,6 +36,7 @@ class Faults:
         self._seq = 0
         self.drop_pending = 0
         self.corrupt_pending = 0
+        self.corrupt_lines = 1
         self.tear_pending = 0
 
     # --- scheduling --------------------------------------------------------------------------
@@ -62,9 +63,16 @@ class Faults:
         """The next `n` scan messages are lost (the remaining-scans count still runs down)."""
         self._schedule(at, "drop_scans", str(n), lambda t: self._add("drop_pending", n))
 
-    def corrupt_next(self, n: int = 1, *, at: float | None = None) -> None:
-        """The next `n` scan messages each carry one data line with a wrong sum."""
-        self._schedule(at, "corrupt_next", str(n), lambda t: self._add("corrupt_pending", n))
+    def corrupt_next(self, n: int = 1, *, at: float | None = None, lines: int = 1) -> None:
+        """The next `n` scan messages each carry `lines` data lines with one character changed,
+        as line noise changes them: the data is wrong and the line's sum no longer matches, so
+        only a client that checks sums can tell."""
+
+        def fire(t: float) -> None:
+            self.corrupt_lines = max(1, lines)
+            self._add("corrupt_pending", n)
+
+        self._schedule(at, "corrupt_next", f"{n} x {lines}", fire)
 
     def tear_next(self, n: int = 1, *, at: float | None = None) -> None:
         """The next `n` scan messages stop in the middle of a data line (no empty line)."""
@@ -150,9 +158,14 @@ class Faults:
             k = int(self.rng.choice(data))
             if self.corrupt_pending:
                 self.corrupt_pending -= 1
-                line = lines[k]
-                bad = ((line[-1] - 0x30 + 1 + int(self.rng.integers(0, 63))) & 0x3F) + 0x30
-                lines[k] = line[:-1] + bytes((bad,))
+                n = min(self.corrupt_lines, len(data))
+                for j in self.rng.choice(np.asarray(data), size=n, replace=False):
+                    line = bytearray(lines[int(j)])
+                    if len(line) < 2:
+                        continue
+                    pos = int(self.rng.integers(0, len(line) - 1))  # a data character, not the sum
+                    line[pos] = ((line[pos] - 0x30 + 1 + int(self.rng.integers(0, 63))) & 0x3F) + 0x30
+                    lines[int(j)] = bytes(line)
                 msg = b"\n".join(lines)
             if self.tear_pending:
                 self.tear_pending -= 1

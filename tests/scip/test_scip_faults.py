@@ -29,9 +29,22 @@ def test_corrupt_next(offline):
     parse_reply(out[0])
     with pytest.raises(ReplyError, match="bad sum"):
         parse_reply(out[1])
-    bad = out[1].split(b"\n")[3]
-    assert bad[-1:] != checksum(bad[:-1]) and len(bad) == 34  # only the sum changed
+    good_lines, bad_lines = out[0].split(b"\n"), out[1].split(b"\n")
+    changed = [k for k in range(3, len(bad_lines)) if bad_lines[k] != good_lines[k]]
+    assert changed  # a data character changed and the line's sum no longer matches it
+    k = changed[0]
+    assert bad_lines[k][-1:] != checksum(bad_lines[k][:-1])
     parse_reply(out[2])
+
+
+def test_corrupt_many_lines(offline):
+    o = offline("UTM-30LX")
+    o.dev.faults.corrupt_next(1, at=0.03, lines=5)
+    o.ask(b"MD0000108000000")  # a full scan: 51 data lines
+    out = [d for _, d in o.run(until=0.1)]
+    lines = out[1].split(b"\n")[3:-2]
+    assert len(lines) == 51
+    assert sum(line[-1:] != checksum(line[:-1]) for line in lines) == 5
 
 
 def test_tear_next(offline):
@@ -120,3 +133,4 @@ def test_scans_with_no_client_are_counted_as_dropped(scip):
     runner.wait_for(lambda: not dev.streaming)
     assert runner.call(lambda: (dev.scans_sent, dev.scans_dropped)) == (0, 3)
     assert dev.port.dropped_bytes > 3 * 3243
+
