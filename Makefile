@@ -26,7 +26,7 @@ $(NAV_BIN): $(shell find nav/src nav/benches -name '*.rs' 2>/dev/null) nav/Cargo
 	@test -x $(NAV_BIN)
 
 lint: venv
-	$(PY) -m ruff check harness emulators tests
+	$(PY) -m ruff check harness emulators examples tests
 	cd nav && $(CARGO) fmt --check
 	cd nav && $(CARGO) clippy --release --locked --all-targets -- -D warnings
 

@@ -218,6 +218,8 @@ class Rig:
                 ok = np.isfinite(r)[::MAP_BEAM_EVERY]
                 rr, aa = r[::MAP_BEAM_EVERY][ok], ang[::MAP_BEAM_EVERY][ok]
                 self._last_scan_xy = np.column_stack([rr * np.cos(aa), rr * np.sin(aa)])
+        if not dev.last_scan_intact:
+            return  # corrupted or torn on purpose: a correct navigator drops it, nothing to wait for
         n0, s0 = self._answers, self._setpoints
         # Lockstep: simulated time stands still until the navigator answers this scan with its
         # estimate, and with a setpoint too once it has started sending them.

@@ -182,6 +182,9 @@ class Criteria:
     must_land: bool = True
     no_collision: bool = True
     max_stalls: int | None = None
+    must_complete: bool = False  # every waypoint reached, in order (within 0.5 m)
+    no_aliasing: bool = False  # no heading error sitting at a multiple of alpha
+    expect_aliasing: bool = False  # the opposite, for scenarios that probe the alpha/2 limit
 
 
 @dataclass(frozen=True)
@@ -362,6 +365,9 @@ def _criteria(t: Table) -> Criteria:
         kw[key] = t.number(key, None, positive=True)
     kw["must_land"] = t.boolean("must_land", True)
     kw["no_collision"] = t.boolean("no_collision", True)
+    kw["must_complete"] = t.boolean("must_complete", False)
+    kw["no_aliasing"] = t.boolean("no_aliasing", False)
+    kw["expect_aliasing"] = t.boolean("expect_aliasing", False)
     stalls = t.get("max_stalls", int, None, "an integer >= 0")
     if stalls is not None and stalls < 0:
         raise t.fail("max_stalls", f"found {stalls}, expected an integer >= 0")

@@ -82,6 +82,7 @@ class ScipDevice:
         )
         self.faults = Faults(self, seed)
         self.scans_sent = 0
+        self.last_scan_intact = True
         self.scans_dropped = 0
         self.commands_served = 0
         self._epoch = self.now  # phase of the motor: scan boundaries are epoch + k * period
@@ -198,8 +199,11 @@ class ScipDevice:
             self.emit(codec.frame(s.echo_with_remaining(), b"%02d" % self.error_code), now)
             return
         lines = self._scan_lines(s.kind, t0, s.start, s.end, s.cluster)
-        msg = codec.frame(s.echo_with_remaining(), b"99", lines)
-        msg = self.faults.filter_scan(msg)
+        clean = codec.frame(s.echo_with_remaining(), b"99", lines)
+        msg = self.faults.filter_scan(clean)
+        # Whether the client got the scan as measured: a corrupted or torn one is not a scan a
+        # correct client answers (the harness's lockstep hold needs to know).
+        self.last_scan_intact = msg == clean
         if msg is None:
             self.scans_dropped += 1
             return
