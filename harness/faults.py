@@ -125,6 +125,8 @@ class FaultSchedule:
         elif kind == "inject_failure":
             from emulators.pixhawk.failures import inject
 
+            # A test engineer enables failure injection first, as on PX4 (SYS_FAILURE_EN).
+            self.rig.stub.params.set("SYS_FAILURE_EN", 1)
             inject(self.rig.stub, p.get("unit", 0), p.get("type", 0), p.get("instance", 0), now)
 
     def selector_events(self) -> list[tuple[int, int]]:

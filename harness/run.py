@@ -122,6 +122,7 @@ def versions() -> dict[str, str]:
 def _criteria(sc: Scenario) -> dict:
     c = {k: v for k, v in asdict(sc.criteria).items() if v is not None and v is not False}
     c.pop("golden_tolerance_m", None)
+    c.pop("may_abort", None)
     return c
 
 
@@ -266,6 +267,10 @@ def _finish(
     # A navigator the harness ended itself (estimate-only, or after the mission) is not judged on
     # that exit; one that ended on its own is.
     ev.nav_exit = nav_exit if "exited" in end_reason else None
+    if sc.criteria.may_abort and ev.nav_exit not in (None, 0) and ev.landed and ev.disarmed:
+        # A fatal fault: ending with an error after landing safely is the expected outcome.
+        extra_lines.append(Line("fails_safe", f"exit {ev.nav_exit} after landing", "landed, disarmed", True))
+        ev.nav_exit = None
     ev.end_reason = end_reason
     verdict = judge(ev, _criteria(sc))
     verdict.lines.extend(extra_lines)

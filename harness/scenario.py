@@ -185,6 +185,7 @@ class Criteria:
     must_complete: bool = False  # every waypoint reached, in order (within 0.5 m)
     no_aliasing: bool = False  # no heading error sitting at a multiple of alpha
     expect_aliasing: bool = False  # the opposite, for scenarios that probe the alpha/2 limit
+    may_abort: bool = False  # a fatal fault: the navigator may end non-zero once landed and disarmed
 
 
 @dataclass(frozen=True)
@@ -368,6 +369,7 @@ def _criteria(t: Table) -> Criteria:
     kw["must_complete"] = t.boolean("must_complete", False)
     kw["no_aliasing"] = t.boolean("no_aliasing", False)
     kw["expect_aliasing"] = t.boolean("expect_aliasing", False)
+    kw["may_abort"] = t.boolean("may_abort", False)
     stalls = t.get("max_stalls", int, None, "an integer >= 0")
     if stalls is not None and stalls < 0:
         raise t.fail("max_stalls", f"found {stalls}, expected an integer >= 0")
