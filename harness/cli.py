@@ -48,6 +48,13 @@ def _replay(args: argparse.Namespace) -> int:
     return replay(Path(args.recording), nav=args.nav)
 
 
+def _replay_log(args: argparse.Namespace) -> int:
+    from harness.replay_log import replay_log
+
+    return replay_log(Path(args.log), nav=args.nav, out=Path(args.out) if args.out else None,
+                      topic=args.topic, fmt=args.format)
+
+
 def _report(args: argparse.Namespace) -> int:
     from harness.rebuild import rebuild_report
 
@@ -94,6 +101,14 @@ def parser() -> argparse.ArgumentParser:
     rp.add_argument("recording")
     rp.add_argument("--nav", help=nav_help)
     rp.set_defaults(fn=_replay)
+
+    rl = sub.add_parser("replay-log", help="feed a recording of real scans (ROS 1 bag, MCAP, CARMEN) to a navigator and score it")
+    rl.add_argument("log")
+    rl.add_argument("--nav", help=nav_help)
+    rl.add_argument("--out", help="output directory")
+    rl.add_argument("--topic", help="the LaserScan topic (bags and MCAP; default: the first one)")
+    rl.add_argument("--format", choices=["bag", "mcap", "carmen"], help="default: from the file name")
+    rl.set_defaults(fn=_replay_log)
 
     rr = sub.add_parser("report", help="rebuild the report and the PNG from a recording")
     rr.add_argument("recording")
