@@ -7,7 +7,7 @@ STAMP := $(VENV)/.installed
 CARGO ?= cargo
 NAV_BIN := nav/target/release/orthonav
 
-.PHONY: all venv nav test test-py test-nav lint demo bench clean
+.PHONY: all venv nav test test-py test-nav lint demo bench mutants clean
 
 all: test
 
@@ -46,6 +46,10 @@ demo: venv nav
 bench: venv nav
 	$(PY) -m pytest -q -m benchmark -s
 	cd nav && $(CARGO) bench --locked
+
+# Realistic bugs patched into scratch copies of the navigator: every one must fail a scenario.
+mutants: venv nav
+	$(PY) tests/mutants/run.py
 
 clean:
 	rm -rf $(VENV) nav/target

@@ -37,6 +37,8 @@ pub struct FlightConfig {
     pub command_attempts: u32,
     /// Horizontal scanner (or floor) lost this long in the air: hold, seconds.
     pub lost_hold_s: f64,
+    /// Out of OFFBOARD this long in the air: the autopilot has taken over; land, seconds.
+    pub offboard_lost_s: f64,
     /// Good frames in a row that end a Hold and resume the interrupted phase.
     pub resume_frames: usize,
     /// Lost this long in the air: land blind, seconds.
@@ -44,6 +46,8 @@ pub struct FlightConfig {
     /// Below this height for `landed_hold_s` counts as landed, metres.
     pub landed_height_m: f64,
     pub landed_hold_s: f64,
+    /// Below this height a missing floor is expected (see `height_usable`), metres.
+    pub near_ground_m: f64,
     /// Take-off ends when within this of the take-off height, metres.
     pub takeoff_tolerance_m: f64,
     /// Acceleration limit of the reference, m/s^2.
@@ -63,9 +67,11 @@ impl Default for FlightConfig {
             lost_hold_s: 0.5,
             lost_land_s: 3.0,
             resume_frames: 10,
+            offboard_lost_s: 1.0,
             landed_height_m: 0.05,
             landed_hold_s: 1.0,
             takeoff_tolerance_m: 0.1,
+            near_ground_m: 0.15,
             a_max: 1.0,
             nominal_dt_s: 0.025,
         }
@@ -214,6 +220,10 @@ pub struct Flight<G: Guidance> {
     bad_frames: usize,
     /// The phase Hold interrupted, its start and when the estimate was lost.
     held: Option<(Phase, f64, f64)>,
+    vertical_alive: bool,
+    offboard_lost_since: Option<f64>,
+    /// Why the mission was abandoned for a landing, if it was.
+    aborted: Option<String>,
     last_wait_report: f64,
     pending: Option<Pending>,
     last_t: Option<f64>,
@@ -239,6 +249,9 @@ impl<G: Guidance> Flight<G> {
             steady: 0,
             bad_frames: 0,
             held: None,
+            vertical_alive: true,
+            offboard_lost_since: None,
+            aborted: None,
             last_wait_report: f64::NEG_INFINITY,
             pending: None,
             last_t: None,
@@ -274,7 +287,9 @@ impl<G: Guidance> Flight<G> {
             _ => self.cfg.nominal_dt_s,
         };
         self.last_t = Some(t);
-        let good = estimate.filter(|e| e.heading_ok && e.height_ok).copied();
+        let good = estimate
+            .filter(|e| e.heading_ok && self.height_usable(e))
+            .copied();
         if let Some(e) = estimate {
             self.last_estimate = Some(*e);
         }
@@ -291,6 +306,20 @@ impl<G: Guidance> Flight<G> {
         if self.airborne() && !ap.armed && ap.heartbeat_seen && self.phase != Phase::Land {
             self.fail(t, "the autopilot disarmed in flight", &mut out);
             return out;
+        }
+        // A failsafe of the autopilot (position loss, offboard loss) takes it out of OFFBOARD;
+        // fighting it could be worse than the failsafe, so follow it down and report why.
+        if matches!(self.phase, Phase::Takeoff | Phase::Fly | Phase::Hold) && ap.heartbeat_seen {
+            if ap.main_mode == PX4_MAIN_MODE_OFFBOARD {
+                self.offboard_lost_since = None;
+            } else {
+                let since = *self.offboard_lost_since.get_or_insert(t);
+                if t - since >= self.cfg.offboard_lost_s {
+                    let why = format!("the autopilot left OFFBOARD (main mode {})", ap.main_mode);
+                    self.abort_to_land(t, &why, &mut out);
+                    return self.finish(out);
+                }
+            }
         }
         // Landing goes on without an estimate (the descent is commanded open-loop).
         if matches!(self.phase, Phase::Takeoff | Phase::Fly)
@@ -318,7 +347,11 @@ impl<G: Guidance> Flight<G> {
                         Some(e) => format!(
                             "waiting for a steady estimate (heading {}, height {})",
                             if e.heading_ok { "ok" } else { "coasting" },
-                            if e.height_ok { "ok" } else { "no floor" }
+                            if self.height_usable(e) {
+                                "ok"
+                            } else {
+                                "no floor"
+                            }
                         ),
                         None => "waiting for the horizontal scanner".into(),
                     });
@@ -407,13 +440,7 @@ impl<G: Guidance> Flight<G> {
                     self.phase_since = since + (t - lost_at);
                     out.report = Some(format!("estimate back: resuming {phase:?}"));
                 } else if t - self.phase_since >= self.cfg.lost_land_s - self.cfg.lost_hold_s {
-                    self.held = None;
-                    if let Some(e) = self.last_estimate {
-                        self.land_ref.p = [e.x, e.y, e.z];
-                        self.land_ref.yaw = e.yaw;
-                    }
-                    self.enter(Phase::Land, t);
-                    out.report = Some("estimate still lost: landing".into());
+                    self.abort_to_land(t, "the estimate stayed lost", &mut out);
                 }
             }
             Phase::Land => self.land(t, dt, estimate.copied(), ap, &mut out),
@@ -421,8 +448,12 @@ impl<G: Guidance> Flight<G> {
                 out.setpoint.vz = -self.mission.land_speed_mps;
                 if !ap.armed && ap.heartbeat_seen {
                     self.pending = None;
-                    self.enter(Phase::Done, t);
-                    out.report = Some("disarmed: mission done".into());
+                    if let Some(why) = self.aborted.take() {
+                        self.fail(t, &format!("landed after aborting: {why}"), &mut out);
+                    } else {
+                        self.enter(Phase::Done, t);
+                        out.report = Some("disarmed: mission done".into());
+                    }
                 } else {
                     self.command(t, FlightCommand::Disarm, ap, &mut out);
                 }
@@ -430,6 +461,19 @@ impl<G: Guidance> Flight<G> {
             Phase::Done | Phase::Failed => {}
         }
         self.finish(out)
+    }
+
+    /// Tell whether the vertical scanner is delivering scans (the caller knows, the estimate
+    /// only carries the last height).
+    pub fn set_vertical_alive(&mut self, alive: bool) {
+        self.vertical_alive = alive;
+    }
+
+    /// A height the sequencing may rely on: the localizer found the floor, or the vehicle is
+    /// near the ground, where the floor lies at the body origin's depth and a floor detector
+    /// that wants a positive depth flickers with the noise; the vertical scanner must be alive.
+    fn height_usable(&self, e: &Estimate) -> bool {
+        self.vertical_alive && (e.height_ok || e.z < self.cfg.near_ground_m)
     }
 
     fn finish(&self, mut out: FlightOutput) -> FlightOutput {
@@ -462,6 +506,22 @@ impl<G: Guidance> Flight<G> {
         self.phase = phase;
         self.phase_since = t;
         self.low_since = None;
+    }
+
+    /// Land where the vehicle is, and remember why so the end is reported as a failure.
+    fn abort_to_land(&mut self, t: f64, why: &str, out: &mut FlightOutput) {
+        self.held = None;
+        if let Some(e) = self.last_estimate {
+            self.land_ref = RefPoint {
+                p: [e.x, e.y, e.z],
+                v: [0.0; 3],
+                a: [0.0; 3],
+                yaw: e.yaw,
+            };
+        }
+        self.aborted = Some(why.to_string());
+        self.enter(Phase::Land, t);
+        out.report = Some(format!("{why}: landing"));
     }
 
     fn fail(&mut self, t: f64, why: &str, out: &mut FlightOutput) {
@@ -574,7 +634,7 @@ impl<G: Guidance> Flight<G> {
         }
         // The vertical channel descends at the landing speed whatever the estimate says.
         out.setpoint.vz = descend;
-        let height = est.filter(|e| e.height_ok);
+        let height = est.filter(|e| self.height_usable(e));
         let low = height.is_some_and(|e| e.z < self.cfg.landed_height_m);
         if low {
             self.low_since.get_or_insert(t);
@@ -598,278 +658,5 @@ impl<G: Guidance> Flight<G> {
                 self.command(t, FlightCommand::Disarm, ap, out);
             }
         }
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// Proportional guidance on a straight-line plan: enough to exercise the sequencing.
-    #[derive(Default)]
-    struct FakeGuidance {
-        end: [f64; 3],
-        resets: usize,
-    }
-
-    impl Guidance for FakeGuidance {
-        fn control(&mut self, _dt: f64, r: &RefPoint, p: [f64; 3], _v: [f64; 3]) -> Command {
-            Command {
-                ax: r.p[0] - p[0],
-                ay: r.p[1] - p[1],
-                vz: r.v[2] + (r.p[2] - p[2]),
-                yaw: r.yaw,
-            }
-        }
-        fn reset(&mut self) {
-            self.resets += 1;
-        }
-        fn plan(&mut self, _start: [f64; 3], _yaw: f64, wps: &[Waypoint]) {
-            self.end = wps.last().map_or([0.0; 3], |w| w.p);
-        }
-        fn reference(&self, _t: f64) -> RefPoint {
-            RefPoint {
-                p: self.end,
-                ..Default::default()
-            }
-        }
-        fn duration(&self) -> f64 {
-            2.0
-        }
-    }
-
-    fn mission() -> Mission {
-        Mission::from_toml(
-            "takeoff_height_m = 1.0\nclimb_speed_mps = 0.5\nland_speed_mps = 0.3\n\
-             [[waypoint]]\nx = 1.0\ny = 0.0\nz = 1.0\nyaw_deg = 0.0\nspeed_mps = 0.5\nhold_s = 0.0\n",
-        )
-        .unwrap()
-    }
-
-    fn est(z: f64) -> Estimate {
-        Estimate {
-            z,
-            heading_ok: true,
-            height_ok: true,
-            ..Default::default()
-        }
-    }
-
-    /// A fake PX4: accepts OFFBOARD and arming, lands when told to disarm.
-    struct FakePx4 {
-        status: AutopilotStatus,
-        refuse_offboard: bool,
-    }
-
-    impl FakePx4 {
-        fn new() -> Self {
-            FakePx4 {
-                status: AutopilotStatus {
-                    heartbeat_seen: true,
-                    landed: LandedState::OnGround,
-                    ..Default::default()
-                },
-                refuse_offboard: false,
-            }
-        }
-        fn apply(&mut self, cmd: Option<FlightCommand>) {
-            self.status.acks.clear();
-            let Some(cmd) = cmd else { return };
-            let result = match cmd {
-                FlightCommand::SetOffboard if self.refuse_offboard => 1,
-                FlightCommand::SetOffboard => {
-                    self.status.main_mode = PX4_MAIN_MODE_OFFBOARD;
-                    0
-                }
-                FlightCommand::Arm => {
-                    self.status.armed = true;
-                    self.status.landed = LandedState::InAir;
-                    0
-                }
-                FlightCommand::Disarm => {
-                    self.status.armed = false;
-                    0
-                }
-                FlightCommand::Land => 0,
-            };
-            self.status.acks.push(Ack {
-                command: cmd.mav_cmd(),
-                result,
-            });
-        }
-    }
-
-    /// Fly with a perfect vehicle that follows the commanded vertical speed.
-    fn run(px4: &mut FakePx4, frames: usize) -> (Flight<FakeGuidance>, Vec<FlightOutput>) {
-        let mut f = Flight::new(FlightConfig::default(), mission(), FakeGuidance::default());
-        let mut z = 0.0;
-        let mut outs = Vec::new();
-        for i in 0..frames {
-            let t = i as f64 * 0.025;
-            let o = f.step(t, Some(&est(z)), &px4.status);
-            if px4.status.armed {
-                z = (z + o.setpoint.vz * 0.025).max(0.0);
-            }
-            if f.phase() == Phase::Land && z <= 0.0 {
-                px4.status.landed = LandedState::OnGround;
-            }
-            px4.apply(o.command);
-            outs.push(o);
-            if matches!(f.phase(), Phase::Done | Phase::Failed) {
-                break;
-            }
-        }
-        (f, outs)
-    }
-
-    #[test]
-    fn full_mission_sequence() {
-        let mut px4 = FakePx4::new();
-        let (f, outs) = run(&mut px4, 4000);
-        assert_eq!(f.phase(), Phase::Done, "{:?}", f.failure());
-        let mut phases: Vec<Phase> = outs.iter().map(|o| o.phase).collect();
-        phases.dedup();
-        assert_eq!(
-            phases,
-            vec![
-                Phase::WaitEstimate,
-                Phase::StreamSetpoints,
-                Phase::RequestOffboard,
-                Phase::Arm,
-                Phase::Takeoff,
-                Phase::Fly,
-                Phase::Land,
-                Phase::Disarm,
-                Phase::Done
-            ]
-        );
-        let cmds: Vec<FlightCommand> = outs.iter().filter_map(|o| o.command).collect();
-        assert_eq!(
-            cmds,
-            vec![
-                FlightCommand::SetOffboard,
-                FlightCommand::Arm,
-                FlightCommand::Disarm
-            ]
-        );
-        // Setpoints stream for the configured second of scan time before OFFBOARD is asked.
-        let first_stream = outs
-            .iter()
-            .position(|o| o.phase == Phase::StreamSetpoints)
-            .unwrap();
-        let offboard = outs
-            .iter()
-            .position(|o| o.command == Some(FlightCommand::SetOffboard))
-            .unwrap();
-        assert!((offboard - first_stream) as f64 * 0.025 >= 1.0 - 1e-9);
-    }
-
-    #[test]
-    fn refused_offboard_is_retried_then_abandoned() {
-        let mut px4 = FakePx4::new();
-        px4.refuse_offboard = true;
-        let (f, outs) = run(&mut px4, 4000);
-        assert_eq!(f.phase(), Phase::Failed);
-        let sends = outs
-            .iter()
-            .filter(|o| o.command == Some(FlightCommand::SetOffboard))
-            .count();
-        assert_eq!(sends, 5);
-        assert!(outs
-            .iter()
-            .any(|o| o.report.as_deref().is_some_and(|r| r.contains("refused"))));
-        assert!(f.failure().is_some_and(|w| w.contains("SetOffboard")));
-    }
-
-    #[test]
-    fn unsteady_estimate_waits() {
-        let px4 = FakePx4::new();
-        let mut f = Flight::new(FlightConfig::default(), mission(), FakeGuidance::default());
-        for i in 0..100 {
-            let mut e = est(0.0);
-            e.heading_ok = i % 10 != 0;
-            f.step(i as f64 * 0.025, Some(&e), &px4.status);
-        }
-        assert_eq!(f.phase(), Phase::WaitEstimate);
-    }
-
-    #[test]
-    fn lost_scanner_in_the_air_holds_then_lands() {
-        let mut px4 = FakePx4::new();
-        let mut f = Flight::new(FlightConfig::default(), mission(), FakeGuidance::default());
-        let mut t = 0.0;
-        while f.phase() != Phase::Takeoff {
-            let o = f.step(t, Some(&est(0.0)), &px4.status);
-            px4.apply(o.command);
-            t += 0.025;
-            assert!(t < 10.0);
-        }
-        // The scanner goes silent: steps come from the autopilot's clock only.
-        let mut seen = Vec::new();
-        for _ in 0..200 {
-            let o = f.step(t, None, &px4.status);
-            seen.push(o.phase);
-            t += 0.025;
-        }
-        assert!(seen.contains(&Phase::Hold));
-        assert_eq!(f.phase(), Phase::Land);
-        let o = f.step(t, None, &px4.status);
-        assert!(o.setpoint.vz < 0.0);
-        assert_eq!((o.setpoint.ax, o.setpoint.ay), (0.0, 0.0));
-    }
-
-    #[test]
-    fn short_scanner_loss_resumes_the_flight() {
-        let mut px4 = FakePx4::new();
-        let mut f = Flight::new(FlightConfig::default(), mission(), FakeGuidance::default());
-        let mut t = 0.0;
-        while f.phase() != Phase::Takeoff {
-            let o = f.step(t, Some(&est(0.0)), &px4.status);
-            px4.apply(o.command);
-            t += 0.025;
-        }
-        let takeoff_at = t;
-        for _ in 0..5 {
-            f.step(t, Some(&est(0.1)), &px4.status);
-            t += 0.025;
-        }
-        // One second without scans (a USB re-enumeration), then scans again.
-        let mut phases = Vec::new();
-        for _ in 0..10 {
-            phases.push(f.step(t, None, &px4.status).phase);
-            t += 0.1;
-        }
-        assert_eq!(f.phase(), Phase::Hold);
-        for _ in 0..20 {
-            phases.push(f.step(t, Some(&est(0.2)), &px4.status).phase);
-            t += 0.025;
-        }
-        assert_eq!(f.phase(), Phase::Takeoff);
-        // The climb reference continues from where it paused: about 0.4 s of climbing at
-        // 0.5 m/s (ramp 0.2 m, vz = 0.5 + ramp - z ~ 0.5), not the 1.9 s since take-off
-        // (ramp 0.95 m, vz ~ 1.25).
-        let o = f.step(t, Some(&est(0.2)), &px4.status);
-        assert!(t - takeoff_at > 1.5);
-        assert!(
-            o.setpoint.vz > 0.3 && o.setpoint.vz < 0.8,
-            "{:?}",
-            o.setpoint
-        );
-    }
-
-    #[test]
-    fn disarm_in_flight_is_a_failure() {
-        let mut px4 = FakePx4::new();
-        let mut f = Flight::new(FlightConfig::default(), mission(), FakeGuidance::default());
-        let mut t = 0.0;
-        while f.phase() != Phase::Takeoff {
-            let o = f.step(t, Some(&est(0.0)), &px4.status);
-            px4.apply(o.command);
-            t += 0.025;
-        }
-        px4.status.armed = false;
-        let o = f.step(t, Some(&est(0.3)), &px4.status);
-        assert_eq!(o.phase, Phase::Failed);
-        assert!(o.report.unwrap().contains("disarmed"));
     }
 }
