@@ -91,12 +91,14 @@ class RunResult:
 
 
 def find_scenario(name_or_path: str | Path) -> Scenario:
-    """A scenario file, or the name of one in fixtures/scenarios."""
+    """A scenario file, or the name of one in fixtures/scenarios (fault scenarios as fault_NAME)."""
     p = Path(name_or_path)
     if not p.exists() and p.suffix == "":
-        cand = REPO / "fixtures" / "scenarios" / f"{p.name}.toml"
-        if cand.exists():
-            p = cand
+        root = REPO / "fixtures" / "scenarios"
+        for cand in (root / f"{p.name}.toml", root / "faults" / f"{p.name.removeprefix('fault_')}.toml"):
+            if cand.exists():
+                p = cand
+                break
     return load_scenario(p)
 
 
