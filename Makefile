@@ -43,9 +43,10 @@ test: lint test-nav test-py
 demo: venv nav
 	$(VENV)/bin/hil run fixtures/scenarios/office_loop.toml --mode lockstep --out runs/demo
 
+# Every figure of docs/BENCHMARKS.md in one run, plus the benchmark tests' printed figures.
 bench: venv nav
 	$(PY) -m pytest -q -m benchmark -s
-	cd nav && $(CARGO) bench --locked
+	$(PY) -m harness.bench
 
 # Realistic bugs patched into scratch copies of the navigator: every one must fail a scenario.
 mutants: venv nav

@@ -15,6 +15,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -57,6 +58,8 @@ class RunOptions:
     golden: bool = True
     stall_timeout_s: float | None = None
     golden_root: Path = goldens.GOLDEN_ROOT
+    # Benchmarks only: called with the rig once it is built (to attach wall-clock probes).
+    probe: Callable[[Rig], None] | None = None
 
 
 @dataclass
@@ -157,6 +160,8 @@ def run_scenario(sc: Scenario, opts: RunOptions) -> RunResult:
     try:
         rig = Rig(sc, seed=seed, mode=mode, speed=speed, link_dir=link_dir, recorder=recorder,
                   stall_timeout_s=stall_timeout, gcs=opts.gcs)
+        if opts.probe is not None:
+            opts.probe(rig)
         mission_file = workdir / "mission.toml"
         mission_file.write_text(mission_to_map_toml(sc))
         values = {

@@ -12,6 +12,7 @@ macro_rules! note {
 
 pub mod autopilot;
 pub mod cli;
+pub mod cost;
 pub mod lidar;
 pub mod port;
 pub mod run;

@@ -104,6 +104,7 @@ pub fn run(setup: Setup) -> i32 {
     let mut last_step_t: f64 = f64::NEG_INFINITY;
     let mut last_wait_note = start;
     let mut frames: u64 = 0;
+    let mut cost = super::cost::FrameCost::new();
 
     loop {
         let now = Instant::now();
@@ -246,7 +247,9 @@ pub fn run(setup: Setup) -> i32 {
             if fresh_vertical {
                 vertical_at = Some(t);
             }
+            let started = Instant::now();
             let mut est = loc.process_horizontal(&scan, att);
+            cost.add(started.elapsed());
             // The localizer keeps the last height while the vertical scanner is silent (lost,
             // re-enumerating); beyond a few of its periods that height is stale, and the flight
             // must treat it so.
@@ -332,6 +335,7 @@ pub fn run(setup: Setup) -> i32 {
                 }
                 std::thread::sleep(Duration::from_millis(5));
             }
+            note!("orthonav: {}", cost.summary());
             note!("orthonav: exit {code} after {frames} frames");
             return code;
         }
