@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import math
 import signal
 import tempfile
 from pathlib import Path
@@ -57,7 +56,6 @@ def serve_devices(world: str | None, pose: str | None, links: str, gcs: str | No
                 "lidar_v": {"model": sc.devices.lidar_v.model, "path": rig.lidar_v_path},
                 "mavlink": {"companion": f"serial:{rig.mavlink_path}:921600", **rig.stub.describe()},
                 "alpha_deg": sc.navigator.alpha_deg,
-                "heading_deg": math.degrees(math.radians(sc.start.yaw_deg)),
             }), flush=True)
             rig.loop.run(stop=lambda: stop)
         finally:

@@ -73,3 +73,26 @@ def test_ctrl_c_mid_run_still_finalizes_the_recording(tmp_path):
         topics = {c.topic for c in summary.channels.values()}
     assert summary is not None and "/verdict" in topics
     assert "/raw/lidar_h/rx" in topics  # the navigator's MD command was recorded
+
+
+def test_devices_serve_a_real_client_and_clean_up(tmp_path):
+    import json
+
+    import serial
+
+    links = tmp_path / "hil"
+    p = subprocess.Popen([*HIL, "devices", "--link-dir", str(links), "--gcs", "udpin:127.0.0.1:0"],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        info = json.loads(p.stdout.readline())
+        with serial.Serial(info["lidar_h"]["path"], 115200, timeout=2) as s:
+            s.write(b"VV\n")
+            reply = s.read_until(b"\n\n")
+        assert reply.startswith(b"VV\n00P\nVEND:Hokuyo Automatic Co.,Ltd.;[\n")
+        p.send_signal(signal.SIGINT)
+        p.wait(timeout=30)
+    finally:
+        if p.poll() is None:
+            p.kill()
+    assert p.returncode == 0, p.stderr.read()
+    assert not any(links.iterdir())  # every device link removed
