@@ -42,7 +42,7 @@ def rebuild_report(recording: Path, out: Path | None) -> int:
     frame = scenario_map_frame(sc)
 
     def to_map(r: list[tuple[float, float, float, float, float]]) -> Trajectory:
-        tr = Trajectory.from_rows(r)
+        tr = Trajectory.from_rows(sorted(dict((x[0], x) for x in r).values()))  # time order, no repeats
         if len(tr):
             tr.xyz = frame.world_to_map(tr.xyz)
             tr.yaw = np.asarray(frame.yaw_world_to_map(tr.yaw), float)

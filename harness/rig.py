@@ -102,9 +102,12 @@ class Rig:
             gcs=gcs,
             position_source="truth" if sc.estimate_only else position_source,
             on_companion_message=self._on_nav_message,
-            tap=self._tap_mavlink,
             seed=_seed(seed, "stub"),
         )
+        # Raw bytes per link: the navigator's serial link, and the ground station's if any.
+        for lk in self.stub.links:
+            name = "mavlink" if lk.kind == "companion" else lk.kind
+            lk.link.tap = lambda d, b, t, name=name: self.rec.raw(name, d, t, b)
         self.stub.attach(self.loop)
         # Estimate-only: the harness flies the mission on the true state; the navigator localizes.
         self.estimate_only = sc.estimate_only
@@ -144,9 +147,6 @@ class Rig:
 
     # --- hooks ---------------------------------------------------------------------------------
 
-    def _tap_mavlink(self, direction: str, data: bytes, now: float) -> None:
-        self.rec.raw("mavlink", direction, now, data)
-
     def _collision(self, pos: np.ndarray) -> str | None:
         a = self.sc.airframe
         hit = self.sc.world.collision(pos, a.collision_radius_m, a.collision_height_m)
@@ -171,7 +171,7 @@ class Rig:
             self.est_rows.append((self._scan_time if self._scan_time is not None else now, x, y, z, yaw))
             self._answers += 1
             w = self.frame.map_to_world(np.array([x, y, z]))
-            self.rec.pose("/estimate/pose", now, "world", tuple(w), (0.0, 0.0, float(self.frame.yaw_map_to_world(yaw))))
+            self.rec.pose("/estimate/pose", self.est_rows[-1][0], "world", tuple(w), (0.0, 0.0, float(self.frame.yaw_map_to_world(yaw))))
             if self._last_scan_xy is not None:
                 c, s = math.cos(yaw), math.sin(yaw)
                 p = self._last_scan_xy
@@ -209,6 +209,7 @@ class Rig:
         self._scan_time = now - m.period_s + m.period_s * m.afrt / m.ares
         p = self.vehicle.pose_at(np.array([self._scan_time]))[0]
         self._truth_at(self._scan_time, p)
+        self.rec.pose("/truth/pose", self._scan_time, "world", tuple(p[:3]), tuple(p[3:]))
         got = self._scan_ranges(dev)
         if got is not None:
             r, ang = got

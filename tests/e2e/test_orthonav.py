@@ -71,3 +71,37 @@ def test_replay_gives_identical_navigator_bytes(hop):
     from harness.replay import replay
 
     assert replay(hop.files["mcap"], nav=None) == 0
+
+
+def test_report_is_rebuilt_from_the_recording_alone(hop, tmp_path):
+    import json
+
+    from harness.rebuild import rebuild_report
+
+    assert rebuild_report(hop.files["mcap"], tmp_path) == 0
+    rebuilt = json.loads((tmp_path / "metrics.json").read_text())["metrics"]
+    assert rebuilt["ate_rmse_m"] == pytest.approx(hop.metrics["ate_rmse_m"], abs=2e-3)
+    assert (tmp_path / "flight.png").exists() and (tmp_path / "report.md").exists()
+
+
+def test_preflight_battery_runs_its_list(tmp_path):
+    import subprocess
+    import sys
+
+    battery = tmp_path / "battery.toml"
+    battery.write_text(f'[[run]]\nscenario = "{HOP}"\n\n[[run]]\nscenario = "{HOP}"\nseed = 3\n')
+    r = subprocess.run([sys.executable, "-m", "harness.cli", "preflight", "--battery", str(battery), "--out", str(tmp_path / "pf")],
+                       capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert "preflight: PASS (2/2)" in r.stdout
+
+
+def test_pytest_plugin_fixture(tmp_path):
+    import subprocess
+    import sys
+
+    (tmp_path / "test_team.py").write_text(f"def test_hop(hil_run):\n    assert hil_run({str(HOP)!r}).passed\n")
+    r = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", str(tmp_path)],
+                       capture_output=True, text=True, timeout=600, cwd=tmp_path)
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert "1 passed" in r.stdout

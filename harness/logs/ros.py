@@ -1,0 +1,116 @@
+"""What the ROS readers (bag and MCAP) share: message type names, LaserScan and pose messages
+decoded by the rosbags typestore into `Scan`s and pose rows, and the choice of topics."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from harness.logs import LogError, Scan
+
+LASER_SCAN = "sensor_msgs/msg/LaserScan"
+ODOMETRY = "nav_msgs/msg/Odometry"
+POSE_STAMPED = "geometry_msgs/msg/PoseStamped"
+TF = "tf2_msgs/msg/TFMessage"
+POSE_TYPES = (ODOMETRY, POSE_STAMPED)
+# Topic names that say "this is the reference", best first, when a log has several pose topics.
+REFERENCE_HINTS = ("truth", "ground", "reference", "gt", "mocap", "vicon", "map", "pose", "odom")
+# tf parents taken as a reference frame, best first (REP-105).
+TF_PARENTS = ("map", "world", "odom")
+TF_CHILDREN = ("base_link", "base_footprint")
+
+
+def ros2_name(name: str) -> str:
+    """`sensor_msgs/LaserScan` (ROS 1 spelling) -> `sensor_msgs/msg/LaserScan`."""
+    parts = name.split("/")
+    return f"{parts[0]}/msg/{parts[1]}" if len(parts) == 2 else name
+
+
+def stamp_s(header: object, fallback_ns: int) -> float:
+    """A header's stamp in seconds; the log time when the stamp is zero (never set)."""
+    st = header.stamp  # type: ignore[attr-defined]
+    sec = getattr(st, "sec", None)
+    nsec = getattr(st, "nanosec", None)
+    t = (sec or 0) + (nsec or 0) * 1e-9
+    return t if t > 0 else fallback_ns * 1e-9
+
+
+def scan_from_msg(msg: object, log_ns: int) -> Scan:
+    m = msg
+    return Scan(
+        t=stamp_s(m.header, log_ns),  # type: ignore[attr-defined]
+        angle_min=float(m.angle_min),  # type: ignore[attr-defined]
+        angle_increment=float(m.angle_increment),  # type: ignore[attr-defined]
+        range_min=float(m.range_min),  # type: ignore[attr-defined]
+        range_max=float(m.range_max),  # type: ignore[attr-defined]
+        ranges=np.asarray(m.ranges, dtype=float).copy(),  # type: ignore[attr-defined]
+    )
+
+
+def yaw_of(q: object) -> float:
+    """Heading of a quaternion (x, y, z, w fields)."""
+    x, y, z, w = (float(getattr(q, k)) for k in ("x", "y", "z", "w"))
+    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+
+
+def pose_row(msg: object, msgtype: str, log_ns: int) -> tuple[float, float, float, float]:
+    """(t, x, y, yaw) of an Odometry or PoseStamped message."""
+    pose = msg.pose.pose if msgtype == ODOMETRY else msg.pose  # type: ignore[attr-defined]
+    p = pose.position
+    return (stamp_s(msg.header, log_ns), float(p.x), float(p.y), yaw_of(pose.orientation))  # type: ignore[attr-defined]
+
+
+def tf_rows(msg: object, log_ns: int) -> list[tuple[str, str, tuple[float, float, float, float]]]:
+    """(parent, child, (t, x, y, yaw)) for each transform of a TFMessage."""
+    out = []
+    for tr in msg.transforms:  # type: ignore[attr-defined]
+        tt = tr.transform.translation
+        row = (stamp_s(tr.header, log_ns), float(tt.x), float(tt.y), yaw_of(tr.transform.rotation))
+        out.append((tr.header.frame_id.lstrip("/"), tr.child_frame_id.lstrip("/"), row))
+    return out
+
+
+def pick_scan_topic(path: Path, scans: list[str], all_topics: dict[str, str],
+                    topic: str | None) -> str:
+    """The LaserScan topic to replay: the one asked for, or the only one."""
+    if topic is not None:
+        if topic in scans:
+            return topic
+        if topic in all_topics:
+            raise LogError(f"{path}: topic {topic} is a {all_topics[topic]}, not a LaserScan")
+        have = ", ".join(sorted(scans)) or "none"
+        raise LogError(f"{path}: no topic {topic} (LaserScan topics in the log: {have})")
+    if not scans:
+        have = ", ".join(f"{t} ({k})" for t, k in sorted(all_topics.items())) or "none"
+        raise LogError(f"{path}: no sensor_msgs/LaserScan topic (topics: {have})")
+    if len(scans) > 1:
+        raise LogError(f"{path}: several LaserScan topics ({', '.join(sorted(scans))}): "
+                       "choose one with --topic")
+    return scans[0]
+
+
+def pick_pose_topic(topics: list[str]) -> str | None:
+    """The reference pose topic: the one whose name says so first, else the first by name."""
+    if not topics:
+        return None
+
+    def rank(t: str) -> tuple[int, str]:
+        low = t.lower()
+        hits = [i for i, h in enumerate(REFERENCE_HINTS) if h in low]
+        return (hits[0] if hits else len(REFERENCE_HINTS), t)
+
+    return sorted(topics, key=rank)[0]
+
+
+def pick_tf(chains: dict[tuple[str, str], list[tuple[float, float, float, float]]],
+            scan_frame: str) -> tuple[str, np.ndarray] | None:
+    """From tf, the transform of the scanner (or base link) in the best reference frame."""
+    children = (scan_frame.lstrip("/"), *TF_CHILDREN)
+    for parent in TF_PARENTS:
+        for child in children:
+            rows = chains.get((parent, child))
+            if rows:
+                return f"tf {parent} -> {child}", np.asarray(rows, dtype=float)
+    return None
