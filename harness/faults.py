@@ -31,8 +31,8 @@ class Kind:
 
 CATALOGUE: dict[str, Kind] = {
     "drop_frames": Kind("scanner", {"count": int}, "the next `count` scans are lost"),
-    "bad_checksum": Kind("scanner", {"count": int, "lines": int},
-                         "`lines` data lines of each of the next `count` scans have a character changed (their sums no longer match)"),
+    "bad_checksum": Kind("scanner", {"count": int, "lines": int, "chars": int},
+                         "`lines` data lines of each of the next `count` scans have `chars` characters changed (their sums no longer match)"),
     "torn_message": Kind("scanner", {"count": int}, "the next `count` scans are cut off mid-line"),
     "garbage": Kind("scanner", {"bytes": int}, "`bytes` random bytes on the line"),
     "stall": Kind("scanner", {"duration_s": (int, float)}, "the scanner sends nothing for `duration_s`"),
@@ -104,7 +104,7 @@ class FaultSchedule:
             f = dev.faults
             actions: dict[str, Callable[[], None]] = {
                 "drop_frames": lambda: f.drop_scans(p.get("count", 1)),
-                "bad_checksum": lambda: f.corrupt_next(p.get("count", 1), lines=p.get("lines", 1)),
+                "bad_checksum": lambda: f.corrupt_next(p.get("count", 1), lines=p.get("lines", 1), chars=p.get("chars", 1)),
                 "torn_message": lambda: f.tear_next(p.get("count", 1)),
                 "garbage": lambda: f.insert_garbage(p.get("bytes", 16)),
                 "stall": lambda: f.stall(float(p.get("duration_s", 1.0))),

@@ -14,6 +14,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from emulators.scip import codec
+
 if TYPE_CHECKING:
     from emulators.scip.device import ScipDevice
 
@@ -37,6 +39,7 @@ class Faults:
         self.drop_pending = 0
         self.corrupt_pending = 0
         self.corrupt_lines = 1
+        self.corrupt_chars = 1
         self.tear_pending = 0
 
     # --- scheduling --------------------------------------------------------------------------
@@ -63,16 +66,19 @@ class Faults:
         """The next `n` scan messages are lost (the remaining-scans count still runs down)."""
         self._schedule(at, "drop_scans", str(n), lambda t: self._add("drop_pending", n))
 
-    def corrupt_next(self, n: int = 1, *, at: float | None = None, lines: int = 1) -> None:
-        """The next `n` scan messages each carry `lines` data lines with one character changed,
-        as line noise changes them: the data is wrong and the line's sum no longer matches, so
-        only a client that checks sums can tell."""
+    def corrupt_next(self, n: int = 1, *, at: float | None = None, lines: int = 1,
+                     chars: int = 1) -> None:
+        """The next `n` scan messages each carry `lines` data lines with `chars` characters
+        changed, as line noise changes them: the data is wrong and each such line's sum no longer
+        matches (one changed character always breaks it), so only a client that checks sums can
+        tell."""
 
         def fire(t: float) -> None:
             self.corrupt_lines = max(1, lines)
+            self.corrupt_chars = max(1, chars)
             self._add("corrupt_pending", n)
 
-        self._schedule(at, "corrupt_next", f"{n} x {lines}", fire)
+        self._schedule(at, "corrupt_next", f"{n} x {lines} x {chars}", fire)
 
     def tear_next(self, n: int = 1, *, at: float | None = None) -> None:
         """The next `n` scan messages stop in the middle of a data line (no empty line)."""
@@ -163,8 +169,13 @@ class Faults:
                     line = bytearray(lines[int(j)])
                     if len(line) < 2:
                         continue
-                    pos = int(self.rng.integers(0, len(line) - 1))  # a data character, not the sum
-                    line[pos] = ((line[pos] - 0x30 + 1 + int(self.rng.integers(0, 63))) & 0x3F) + 0x30
+                    # Data characters, not the sum; the first one changed alone would break the
+                    # sum, and more must not happen to restore it, so the sum is checked again.
+                    k = min(self.corrupt_chars, len(line) - 1)
+                    for pos in self.rng.choice(len(line) - 1, size=k, replace=False):
+                        line[pos] = ((line[pos] - 0x30 + 1 + int(self.rng.integers(0, 63))) & 0x3F) + 0x30
+                    if codec.checksum(bytes(line[:-1])) == line[-1:]:
+                        line[-1] = ((line[-1] - 0x30 + 1) & 0x3F) + 0x30  # never a line that passes
                     lines[int(j)] = bytes(line)
                 msg = b"\n".join(lines)
             if self.tear_pending:
