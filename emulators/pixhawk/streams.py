@@ -1,0 +1,156 @@
+"""Telemetry the stub streams, one builder per message id, and PX4's default rates per link.
+
+Rates follow PX4's `onboard` profile on the companion link (attitude at 100 Hz, the navigator
+levels its scans with it) and a lighter `normal` one on the ground-station link. Both are changed
+per link by SET_MESSAGE_INTERVAL, and any builder answers REQUEST_MESSAGE.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import TYPE_CHECKING
+
+import numpy as np
+from pymavlink.dialects.v20 import common as mavlink
+
+from emulators.pixhawk.frames import euler_to_quat
+
+if TYPE_CHECKING:
+    from emulators.pixhawk.stub import LinkState, PixhawkStub
+
+M = mavlink
+COMPANION_RATES_HZ: dict[int, float] = {
+    M.MAVLINK_MSG_ID_ATTITUDE: 100.0,
+    M.MAVLINK_MSG_ID_ATTITUDE_QUATERNION: 100.0,
+    M.MAVLINK_MSG_ID_LOCAL_POSITION_NED: 30.0,
+    M.MAVLINK_MSG_ID_SYS_STATUS: 5.0,
+    M.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: 5.0,
+    M.MAVLINK_MSG_ID_HIGHRES_IMU: 50.0,
+    M.MAVLINK_MSG_ID_SYSTEM_TIME: 1.0,
+}
+GCS_RATES_HZ: dict[int, float] = {
+    M.MAVLINK_MSG_ID_ATTITUDE: 20.0,
+    M.MAVLINK_MSG_ID_ATTITUDE_QUATERNION: 10.0,
+    M.MAVLINK_MSG_ID_LOCAL_POSITION_NED: 30.0,
+    M.MAVLINK_MSG_ID_SYS_STATUS: 1.0,
+    M.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: 1.0,
+    M.MAVLINK_MSG_ID_HIGHRES_IMU: 10.0,
+    M.MAVLINK_MSG_ID_HOME_POSITION: 0.5,
+    M.MAVLINK_MSG_ID_SYSTEM_TIME: 1.0,
+}
+
+# PX4 sensor bits of SYS_STATUS.
+GYRO = M.MAV_SYS_STATUS_SENSOR_3D_GYRO
+ACCEL = M.MAV_SYS_STATUS_SENSOR_3D_ACCEL
+MAG = M.MAV_SYS_STATUS_SENSOR_3D_MAG
+BARO = M.MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE
+VISION = M.MAV_SYS_STATUS_SENSOR_VISION_POSITION
+MOTORS = M.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS
+AHRS = M.MAV_SYS_STATUS_AHRS
+PREARM = M.MAV_SYS_STATUS_PREARM_CHECK
+# The capability bits PX4's mavlink_main.cpp reports (MAVLINK_NOTES 4.1); 1024 is
+# SET_ACTUATOR_TARGET, no longer named in pymavlink.
+PX4_CAPABILITIES = 0xE4EF
+PX4_VERSION = (1 << 24) | (14 << 16) | (0 << 8) | M.FIRMWARE_VERSION_TYPE_OFFICIAL
+
+Builder = Callable[["PixhawkStub", "LinkState", float], "mavlink.MAVLink_message | None"]
+
+
+def attitude(stub: PixhawkStub, lk: LinkState, now: float) -> mavlink.MAVLink_message:
+    roll, pitch, yaw, rates = stub.reported_attitude(now)
+    return lk.mav.attitude_encode(stub.boot_ms(now), roll, pitch, yaw, *rates)
+
+
+def attitude_quaternion(stub: PixhawkStub, lk: LinkState, now: float) -> mavlink.MAVLink_message:
+    roll, pitch, yaw, rates = stub.reported_attitude(now)
+    return lk.mav.attitude_quaternion_encode(stub.boot_ms(now), *euler_to_quat(roll, pitch, yaw),
+                                             *rates, [0.0, 0.0, 0.0, 0.0])
+
+
+def local_position_ned(stub: PixhawkStub, lk: LinkState, now: float) -> mavlink.MAVLink_message | None:
+    if not stub.estimator.position_valid(now):
+        return None  # EKF2 publishes no valid local position: PX4 stops the stream's content
+    p, v = stub.estimated_position()
+    return lk.mav.local_position_ned_encode(stub.boot_ms(now), *p, *v)
+
+
+def sys_status(stub: PixhawkStub, lk: LinkState, now: float) -> mavlink.MAVLink_message:
+    present = GYRO | ACCEL | MAG | BARO | MOTORS | AHRS | PREARM
+    if stub.params["EKF2_EV_CTRL"] & 3:
+        present |= VISION
+    health = present
+    for unit, bit in (("gyro", GYRO), ("accel", ACCEL), ("mag", MAG), ("baro", BARO)):
+        if stub.failures.get(unit) is not None:
+            health &= ~bit
+    if not (stub.estimator.source == "truth" or stub.estimator.fresh(now)):
+        health &= ~VISION
+    if stub.arming_blocker(now) is not None:
+        health &= ~PREARM
+    if stub.failures.get("motor") is not None:
+        health &= ~MOTORS
+    return lk.mav.sys_status_encode(present, present, health, 250, 16200, -1, 87, 0,
+                                    stub.counters.bad_frames & 0xFFFF, 0, 0, 0, 0)
+
+
+def extended_sys_state(stub: PixhawkStub, lk: LinkState, now: float) -> mavlink.MAVLink_message:
+    return lk.mav.extended_sys_state_encode(M.MAV_VTOL_STATE_UNDEFINED, stub.landed_state())
+
+
+def highres_imu(stub: PixhawkStub, lk: LinkState, now: float) -> mavlink.MAVLink_message:
+    acc, gyro = stub.reported_imu(now)
+    return lk.mav.highres_imu_encode(int(now * 1e6), *acc, *gyro, 0.21, 0.0, 0.42, 1013.25, 0.0,
+                                     0.0, 25.0, 0x1FFF)
+
+
+def home_position(stub: PixhawkStub, lk: LinkState, now: float) -> mavlink.MAVLink_message | None:
+    if stub.home is None:
+        return None
+    x, y, z = stub.home[:3]
+    return lk.mav.home_position_encode(0, 0, 0, float(x), float(y), float(z),
+                                       list(euler_to_quat(0.0, 0.0, float(stub.home[3]))),
+                                       0.0, 0.0, 0.0, int(now * 1e6))
+
+
+def system_time(stub: PixhawkStub, lk: LinkState, now: float) -> mavlink.MAVLink_message:
+    return lk.mav.system_time_encode(0, stub.boot_ms(now))  # no GPS: Unix time unknown
+
+
+def autopilot_version(stub: PixhawkStub, lk: LinkState, now: float) -> mavlink.MAVLink_message:
+    return lk.mav.autopilot_version_encode(PX4_CAPABILITIES, PX4_VERSION, 0, 0, 0,
+                                           [0] * 8, [0] * 8, [0] * 8, 0x26AC, 0x0032,
+                                           0x1234_5678_9ABC_0001, [0] * 18)
+
+
+def heartbeat(stub: PixhawkStub, lk: LinkState, now: float) -> mavlink.MAVLink_message:
+    return stub.heartbeat_message(lk)
+
+
+BUILDERS: dict[int, Builder] = {
+    M.MAVLINK_MSG_ID_HEARTBEAT: heartbeat,
+    M.MAVLINK_MSG_ID_ATTITUDE: attitude,
+    M.MAVLINK_MSG_ID_ATTITUDE_QUATERNION: attitude_quaternion,
+    M.MAVLINK_MSG_ID_LOCAL_POSITION_NED: local_position_ned,
+    M.MAVLINK_MSG_ID_SYS_STATUS: sys_status,
+    M.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: extended_sys_state,
+    M.MAVLINK_MSG_ID_HIGHRES_IMU: highres_imu,
+    M.MAVLINK_MSG_ID_HOME_POSITION: home_position,
+    M.MAVLINK_MSG_ID_SYSTEM_TIME: system_time,
+    M.MAVLINK_MSG_ID_AUTOPILOT_VERSION: autopilot_version,
+}
+
+
+def specific_force_frd(acc_enu: np.ndarray, roll: float, pitch: float,
+                       yaw: float) -> np.ndarray:
+    """What an accelerometer on the body reads (FRD), from the world acceleration (ENU)."""
+    from emulators.pixhawk.vehicle import G
+
+    f = np.asarray(acc_enu, float) + np.array([0.0, 0.0, G])
+    cr, sr = np.cos(roll), np.sin(roll)
+    cp, sp = np.cos(pitch), np.sin(pitch)
+    cy, sy = np.cos(yaw), np.sin(yaw)
+    r = np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+                  [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+                  [-sp, cp * sr, cp * cr]])
+    f_flu = r.T @ f
+    # An accelerometer measures specific force; at rest FRD z reads -g.
+    return np.array([f_flu[0], -f_flu[1], -f_flu[2]])

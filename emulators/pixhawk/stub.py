@@ -1,0 +1,429 @@
+"""The PX4-like Pixhawk stub: MAVLink on every link, modes, failsafes, and the vehicle it flies.
+
+What a client sees is PX4 (MAVLINK_NOTES has the evidence for each rule): sysid 1 / compid 1,
+a PX4-shaped HEARTBEAT at 1 Hz plus one at once for each new peer and on every mode or arming
+change, streams per link, a COMMAND_ACK for every command, PX4's bytewise parameters.
+
+Frames, and why the controller acts on the estimate. Outside this package the harness speaks
+world ENU; MAVLink speaks local NED. With position source `vision` the local NED frame *is* the
+navigator's map frame, because the only position the autopilot knows is the navigator's estimate
+(`estimator.py`). Setpoints arrive in that frame too. The stub therefore does what PX4 does: the
+position controller runs on the estimated state (position error = setpoint - estimated position,
+velocity error against the estimated velocity), and its acceleration output, expressed in the
+estimate's frame, reaches the inner loop through the attitude the autopilot *believes*. The
+inner loop tilts the real airframe relative to its real heading, so an acceleration the autopilot
+means along estimate-north comes out along true-north rotated by (true yaw - estimated yaw) =
+-delta. Acceleration setpoints (the navigator's type_mask 2335) get exactly that rotation and no
+position feedback; yaw setpoints are shifted by -delta. If the estimate is perfect the two frames
+differ by a fixed rigid transform and the vehicle goes where the navigator means; if it drifts,
+the vehicle drifts with it, as a real vehicle would. With source `truth` delta = 0 and local NED is
+the world converted at the boundary (`frames.py`), like SITL with a perfect sensor.
+
+Time: everything is stamped with simulated time given by the event loop (`advance`, `on_ready`);
+time_boot_ms is simulated milliseconds since the start. Call `attach(loop)` to add the vehicle,
+the links and the stub to an EventLoop (in that order, so each step's physics runs first).
+"""
+
+from __future__ import annotations
+
+import os
+from collections import Counter
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+os.environ.setdefault("MAVLINK20", "1")  # before any pymavlink.mavutil import (NOTES 9.1)
+
+import numpy as np  # noqa: E402
+from pymavlink.dialects.v20 import common as mavlink  # noqa: E402
+
+from emulators.pixhawk import commands, flight, handlers, modes, streams  # noqa: E402
+from emulators.pixhawk.control import PositionController, Setpoint  # noqa: E402
+from emulators.pixhawk.estimator import VisionEstimator  # noqa: E402
+from emulators.pixhawk.failures import FailureState  # noqa: E402
+from emulators.pixhawk.frames import (  # noqa: E402
+    attitude_flu_to_frd,
+    enu_to_ned,
+    rates_flu_to_frd,
+    yaw_enu_to_ned,
+)
+from emulators.pixhawk.links import Link, Tap, make_link  # noqa: E402
+from emulators.pixhawk.params import ParamTable, encode_value  # noqa: E402
+from emulators.pixhawk.vehicle import Vehicle  # noqa: E402
+
+M = mavlink
+SYSID, COMPID = 1, 1
+HEARTBEAT_PERIOD_S = 1.0
+
+
+@dataclass
+class Counters:
+    """What the harness reads to see the link working."""
+
+    vision: int = 0  # VISION_POSITION_ESTIMATE / ODOMETRY / ATT_POS_MOCAP received
+    setpoints: int = 0  # SET_POSITION_TARGET_LOCAL_NED accepted
+    bad_frames: int = 0  # bad CRC, bad length, unknown id, garbage runs
+    bad_bytes: int = 0
+    messages: int = 0  # valid messages received on all links
+    commands: int = 0
+    handler_errors: int = 0  # valid messages whose content a handler could not use
+    rx: Counter = field(default_factory=Counter)  # per message type
+
+
+class LinkState:
+    """One link with its own MAVLink encoder (sequence numbers are per link, as in PX4), its
+    own parser, its peers, and its streams."""
+
+    def __init__(self, link: Link, kind: str, rates_hz: dict[int, float], now: float) -> None:
+        self.link = link
+        self.kind = kind  # "companion" | "gcs"
+        self.mav = M.MAVLink(None, srcSystem=SYSID, srcComponent=COMPID)
+        self.parser = M.MAVLink(None, srcSystem=SYSID, srcComponent=COMPID)
+        self.parser.robust_parsing = True
+        self.peers: set[tuple[int, int]] = set()
+        self.intervals: dict[int, float] = {k: 1.0 / v for k, v in rates_hz.items()}
+        self.next_due: dict[int, float] = {k: now for k in rates_hz}
+        self.tx_counts: Counter = Counter()
+
+    def set_interval(self, msg_id: int, interval_s: float | None, now: float) -> None:
+        if interval_s is None:
+            self.intervals.pop(msg_id, None)
+            self.next_due.pop(msg_id, None)
+        else:
+            self.intervals[msg_id] = interval_s
+            self.next_due[msg_id] = now
+
+
+class PixhawkStub:
+    """See the module docstring. Not thread safe: one event loop drives it."""
+
+    def __init__(
+        self,
+        vehicle: Vehicle | None = None,
+        *,
+        companion: str | Link | None = None,
+        gcs: str | Link | None = None,
+        position_source: str = "vision",
+        params: dict[str, float | int] | None = None,
+        on_companion_message: Callable[[mavlink.MAVLink_message, float], None] | None = None,
+        tap: Tap | dict[str, Tap] | None = None,
+        seed: int = 0,
+        start_time: float = 0.0,
+    ) -> None:
+        self.vehicle = vehicle or Vehicle(seed=seed, t0=start_time)
+        self.params = ParamTable(params)
+        self.estimator = VisionEstimator(position_source)
+        self.estimator.ev_ctrl = int(self.params["EKF2_EV_CTRL"])
+        self.controller = PositionController(self.params)
+        self.failures = FailureState(seed)
+        self.counters = Counters()
+        self.on_companion_message = on_companion_message
+        self.statustexts: list[tuple[float, int, str]] = []
+        self.last_handler_error = ""
+        self.events: list[tuple[float, str]] = []  # mode/arming/failsafe history for the harness
+        self.now = start_time
+        self.t_boot = start_time
+        self.links: list[LinkState] = []
+        for spec, kind, rates in ((companion, "companion", streams.COMPANION_RATES_HZ),
+                                  (gcs, "gcs", streams.GCS_RATES_HZ)):
+            if spec is None:
+                continue
+            link_tap = tap.get(kind) if isinstance(tap, dict) else tap
+            link = make_link(spec, tap=link_tap) if isinstance(spec, str) else spec
+            self.add_link(link, kind, rates)
+        # Autopilot state.
+        self.armed = False
+        self.main_mode, self.sub_mode = modes.AUTO, modes.AUTO_LOITER  # PX4 boots in HOLD
+        self.setpoint: Setpoint | None = None
+        self.last_setpoint_t: float | None = None
+        self.hold_target: Setpoint | None = None
+        self.home: np.ndarray | None = None  # x, y, z, yaw (NED, estimate frame)
+        self.armed_at: float | None = None
+        self.was_airborne = False
+        self.landed_since: float | None = None
+        self.pos_lost_since: float | None = None
+        self._next_heartbeat = start_time
+        self.vehicle.pre_step = self._control_step
+        self.closed = False
+        if position_source == "truth":
+            self.set_home()
+
+    # --- composition ---------------------------------------------------------------------------
+
+    def add_link(self, link: Link, kind: str, rates: dict[int, float] | None = None) -> LinkState:
+        rates = rates if rates is not None else (
+            streams.COMPANION_RATES_HZ if kind == "companion" else streams.GCS_RATES_HZ)
+        lk = LinkState(link, kind, rates, self.now)
+        link.on_bytes = lambda data, now, lk=lk: self.on_bytes(lk, data, now)
+        self.links.append(lk)
+        return lk
+
+    def devices(self) -> list:
+        """Everything to add to the EventLoop, physics first."""
+        return [self.vehicle, *[lk.link for lk in self.links], self]
+
+    def attach(self, loop: object) -> None:
+        for d in self.devices():
+            loop.add(d)  # type: ignore[attr-defined]
+
+    def describe(self) -> dict:
+        return {lk.kind: lk.link.describe() for lk in self.links}
+
+    def close(self) -> None:
+        for lk in self.links:
+            lk.link.close()
+        self.closed = True
+
+    # --- time ------------------------------------------------------------------------------------
+
+    def boot_ms(self, now: float) -> int:
+        return int(round((now - self.t_boot) * 1000.0))
+
+    # --- Device protocol -------------------------------------------------------------------------
+
+    def next_event_time(self) -> float | None:
+        times = [self._next_heartbeat]
+        for lk in self.links:
+            if lk.next_due:
+                times.append(min(lk.next_due.values()))
+        return min(times)
+
+    def advance(self, now: float) -> None:
+        self.now = now
+        if now + 1e-9 >= self._next_heartbeat:
+            self._next_heartbeat += HEARTBEAT_PERIOD_S
+            if self._next_heartbeat <= now:
+                self._next_heartbeat = now + HEARTBEAT_PERIOD_S
+            self.send_heartbeat(now)
+        for lk in self.links:
+            for msg_id, due in list(lk.next_due.items()):
+                if due > now + 1e-9:
+                    continue
+                interval = lk.intervals[msg_id]
+                nxt = due + interval
+                lk.next_due[msg_id] = nxt if nxt > now else now + interval
+                self.send_message(lk, msg_id, now)
+
+    def selector_events(self) -> list[tuple[int, int]]:
+        return []
+
+    def on_ready(self, fd: int, events: int, now: float) -> None:
+        pass
+
+    def poll_connection(self, now: float) -> None:
+        pass
+
+    # --- sending -------------------------------------------------------------------------------
+
+    def send(self, lk: LinkState, msg: mavlink.MAVLink_message, now: float) -> None:
+        if self.failures.mavlink_off:
+            return
+        try:
+            buf = msg.pack(lk.mav)
+        except Exception:  # noqa: BLE001 - a bad field must not stop the autopilot
+            return
+        lk.mav.seq = (lk.mav.seq + 1) % 256
+        lk.tx_counts[msg.get_msgId()] += 1
+        lk.link.send(bytes(buf), now)
+
+    def send_message(self, lk: LinkState, msg_id: int, now: float) -> bool:
+        """Build and send one message by id (a stream tick or REQUEST_MESSAGE)."""
+        builder = streams.BUILDERS.get(msg_id)
+        if builder is None:
+            return False
+        msg = builder(self, lk, now)
+        if msg is None:
+            return False
+        self.send(lk, msg, now)
+        return True
+
+    def heartbeat_message(self, lk: LinkState) -> mavlink.MAVLink_message:
+        status = M.MAV_STATE_ACTIVE if self.armed else M.MAV_STATE_STANDBY
+        if self.vehicle.state.crashed:
+            status = M.MAV_STATE_EMERGENCY
+        return lk.mav.heartbeat_encode(
+            M.MAV_TYPE_QUADROTOR, M.MAV_AUTOPILOT_PX4, modes.base_mode(self.main_mode, self.armed),
+            modes.custom_mode(self.main_mode, self.sub_mode), status)
+
+    def send_heartbeat(self, now: float, only: LinkState | None = None) -> None:
+        for lk in [only] if only is not None else self.links:
+            self.send(lk, self.heartbeat_message(lk), now)
+
+    def statustext(self, severity: int, text: str, now: float) -> None:
+        self.statustexts.append((now, severity, text))
+        for lk in self.links:
+            self.send(lk, lk.mav.statustext_encode(severity, text.encode()[:50]), now)
+
+    def send_param(self, lk: LinkState, index: int, now: float) -> None:
+        p = self.params.at(index)
+        if p is None:
+            return
+        self.send(lk, lk.mav.param_value_encode(p.name.encode(), encode_value(p), p.type,
+                                                len(self.params), index), now)
+
+    # --- receiving -----------------------------------------------------------------------------
+
+    def on_bytes(self, lk: LinkState, data: bytes, now: float) -> None:
+        self.now = max(self.now, now)
+        try:
+            msgs = lk.parser.parse_buffer(data) or []
+        except Exception:  # noqa: BLE001 - never crash on bytes; resynchronise
+            self.counters.bad_frames += 1
+            lk.parser = M.MAVLink(None, srcSystem=SYSID, srcComponent=COMPID)
+            lk.parser.robust_parsing = True
+            return
+        for m in msgs:
+            if isinstance(m, (M.MAVLink_bad_data, M.MAVLink_unknown)):
+                self.counters.bad_frames += 1
+                self.counters.bad_bytes += len(m.data)
+                continue
+            try:
+                self.handle(lk, m, now)
+            except Exception as e:  # noqa: BLE001 - a message that breaks a handler is bad input
+                self.counters.handler_errors += 1
+                self.last_handler_error = f"{m.get_type()}: {e!r}"
+
+    def handle(self, lk: LinkState, m: mavlink.MAVLink_message, now: float) -> None:
+        """Dispatch one valid message (also the entry point for in-process tests)."""
+        src = (m.get_srcSystem(), m.get_srcComponent())
+        if src == (SYSID, COMPID):
+            return  # our own echo
+        self.counters.messages += 1
+        mtype = m.get_type()
+        self.counters.rx[mtype] += 1
+        if self.failures.mavlink_off and mtype != "COMMAND_LONG":
+            return  # the link is "dead"; only the command that can revive it gets through
+        if src not in lk.peers:
+            lk.peers.add(src)
+            self.send_heartbeat(now, only=lk)  # fast discovery (NOTES 6)
+        try:
+            if mtype in ("COMMAND_LONG", "COMMAND_INT"):
+                self._on_command(lk, m, now)
+            elif (handler := handlers.HANDLERS.get(mtype)) is not None:
+                handler(self, lk, m, now)
+        finally:
+            # After handling, so the hook sees the counters and state this message changed.
+            if lk.kind == "companion" and self.on_companion_message is not None:
+                self.on_companion_message(m, now)
+
+    def targets_us(self, m: mavlink.MAVLink_message) -> bool:
+        ts = getattr(m, "target_system", 0)
+        tc = getattr(m, "target_component", 0)
+        return ts in (0, SYSID) and tc in (0, COMPID)
+
+    def _on_command(self, lk: LinkState, m: mavlink.MAVLink_message, now: float) -> None:
+        if not self.targets_us(m):
+            return
+        if self.failures.mavlink_off and m.command != M.MAV_CMD_INJECT_FAILURE:
+            return
+        self.counters.commands += 1
+        if m.get_type() == "COMMAND_INT":
+            args = [m.param1, m.param2, m.param3, m.param4, float(m.x), float(m.y), m.z]
+        else:
+            args = [m.param1, m.param2, m.param3, m.param4, m.param5, m.param6, m.param7]
+        result, after = commands.handle(self, lk, m.command, args, now)
+        self.send(lk, lk.mav.command_ack_encode(m.command, result, 0, 0, m.get_srcSystem(),
+                                                m.get_srcComponent()), now)
+        if after is not None:
+            after()
+
+    def on_param_changed(self, name: str) -> None:
+        if name == "EKF2_EV_CTRL":
+            self.estimator.ev_ctrl = int(self.params[name])
+
+    # --- state the streams read ---------------------------------------------------------------
+
+    def true_ned(self) -> tuple[np.ndarray, float]:
+        s = self.vehicle.state
+        return enu_to_ned(s.pos), yaw_enu_to_ned(s.yaw)
+
+    def estimated_position(self) -> tuple[np.ndarray, np.ndarray]:
+        """Local position and velocity (NED) as the autopilot believes them."""
+        s = self.vehicle.state
+        p = self.estimator.to_estimate(enu_to_ned(s.pos))
+        v = self.estimator.vec_to_estimate(enu_to_ned(s.vel))
+        return p, v
+
+    def estimated_yaw(self) -> float:
+        return self.estimator.yaw_to_estimate(yaw_enu_to_ned(self.vehicle.state.yaw))
+
+    def reported_attitude(self, now: float) -> tuple[float, float, float, list[float]]:
+        s = self.vehicle.state
+        roll, pitch, _ = attitude_flu_to_frd(s.roll, s.pitch, s.yaw)
+        rates = rates_flu_to_frd(s.rates)
+        return self.failures.corrupt_attitude(roll, pitch, self.estimated_yaw(),
+                                              [float(r) for r in rates])
+
+    def reported_imu(self, now: float) -> tuple[list[float], list[float]]:
+        s = self.vehicle.state
+        acc = streams.specific_force_frd(s.acc, s.roll, s.pitch, s.yaw)
+        return self.failures.corrupt_imu([float(a) for a in acc],
+                                         [float(r) for r in rates_flu_to_frd(s.rates)])
+
+    def landed_state(self) -> int:
+        s = self.vehicle.state
+        if s.landed:
+            return M.MAV_LANDED_STATE_ON_GROUND
+        if (self.main_mode, self.sub_mode) == (modes.AUTO, modes.AUTO_LAND):
+            return M.MAV_LANDED_STATE_LANDING
+        if (self.main_mode, self.sub_mode) == (modes.AUTO, modes.AUTO_TAKEOFF):
+            return M.MAV_LANDED_STATE_TAKEOFF
+        return M.MAV_LANDED_STATE_IN_AIR
+
+    def arming_blocker(self, now: float) -> str | None:
+        """Why PX4's pre-arm checks would fail now, or None."""
+        if self.vehicle.state.crashed:
+            return "vehicle crashed"
+        if not self.estimator.position_valid(now):
+            return "no valid local position"
+        for unit in ("gyro", "accel"):
+            if self.failures.get(unit) is not None:
+                return f"{unit} sensor failure"
+        return None
+
+    def set_home(self) -> None:
+        """Home is where the vehicle is (estimate frame), as PX4 sets it on arming."""
+        p, _ = self.estimated_position()
+        self.home = np.array([*p, self.estimated_yaw()])
+
+    # --- modes ---------------------------------------------------------------------------------
+
+    def mode_name(self) -> str:
+        """PX4's name of the current mode (OFFBOARD, AUTO.LOITER, ...)."""
+        return modes.NAMES.get((self.main_mode, self.sub_mode),
+                               f"{self.main_mode}.{self.sub_mode}")
+
+    def offboard_signal_fresh(self, now: float) -> bool:
+        return (self.last_setpoint_t is not None
+                and now < self.last_setpoint_t + float(self.params["COM_OF_LOSS_T"]))
+
+    def set_mode(self, main: int, sub: int, now: float, reason: str = "") -> None:
+        if (main, sub) == (self.main_mode, self.sub_mode):
+            return
+        self.main_mode, self.sub_mode = main, sub
+        self.controller.reset()
+        if main != modes.OFFBOARD:
+            p, _ = self.estimated_position()
+            self.hold_target = Setpoint.hold(p, self.estimated_yaw())
+        self.events.append((now, f"mode {self.mode_name()}" + (f" ({reason})" if reason else "")))
+        self.send_heartbeat(now)
+
+    def set_armed(self, armed: bool, now: float, reason: str = "") -> None:
+        if armed == self.armed:
+            return
+        self.armed = armed
+        self.armed_at = now if armed else None
+        self.was_airborne = False
+        self.landed_since = None
+        if armed:
+            self.set_home()
+            p, _ = self.estimated_position()
+            self.hold_target = Setpoint.hold(p, self.estimated_yaw())
+        self.events.append((now, ("armed" if armed else "disarmed") + (f" ({reason})" if reason
+                                                                        else "")))
+        self.send_heartbeat(now)
+
+    # --- the outer loop, every physics step (flight.py) -------------------------------------
+
+    def _control_step(self, t: float) -> None:
+        flight.control_step(self, t)
+
