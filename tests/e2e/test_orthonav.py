@@ -61,10 +61,25 @@ def test_report_files(hop):
     assert hop.files["png"].read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
+def _device_bytes(mcap_path) -> dict[str, bytes]:
+    from harness.replay import read_recording
+
+    _, chunks = read_recording(mcap_path)
+    out: dict[str, bytearray] = {}
+    for _, link, direction, data in chunks:
+        out.setdefault(f"{link}/{direction}", bytearray()).extend(data)
+    return {k: bytes(v) for k, v in out.items()}
+
+
 def test_lockstep_runs_are_deterministic(hop, tmp_path):
     again = run_scenario(find_scenario(HOP), RunOptions(out=tmp_path, quiet=True))
     assert again.files["estimate"].read_text() == hop.files["estimate"].read_text()
     assert again.files["truth"].read_text() == hop.files["truth"].read_text()
+    # Every byte each way on every link, devices' and navigator's, is the same in both runs.
+    first, second = _device_bytes(hop.files["mcap"]), _device_bytes(again.files["mcap"])
+    assert first.keys() == second.keys() and len(first) >= 6
+    for k in first:
+        assert first[k] == second[k], k
 
 
 def test_replay_gives_identical_navigator_bytes(hop):
