@@ -52,7 +52,7 @@ def _replay_log(args: argparse.Namespace) -> int:
     from harness.replay_log import replay_log
 
     return replay_log(Path(args.log), nav=args.nav, out=Path(args.out) if args.out else None,
-                      topic=args.topic, fmt=args.format)
+                      topic=args.topic, fmt=args.format, max_ate=args.max_ate, alpha_deg=args.alpha)
 
 
 def _report(args: argparse.Namespace) -> int:
@@ -106,7 +106,9 @@ def parser() -> argparse.ArgumentParser:
     rl.add_argument("log")
     rl.add_argument("--nav", help=nav_help)
     rl.add_argument("--out", help="output directory")
-    rl.add_argument("--topic", help="the LaserScan topic (bags and MCAP; default: the first one)")
+    rl.add_argument("--topic", help="the LaserScan topic (bags and MCAP; default: the first one), or for CARMEN the line keyword (FLASER, ROBOTLASER1, ...)")
+    rl.add_argument("--max-ate", type=float, default=0.5, help="ATE RMSE bound in metres when the log has reference poses")
+    rl.add_argument("--alpha", type=float, help="wall grid angle in degrees (default: from the log, else 90)")
     rl.add_argument("--format", choices=["bag", "mcap", "carmen"], help="default: from the file name")
     rl.set_defaults(fn=_replay_log)
 

@@ -11,7 +11,8 @@ zeros. Time runs in lockstep and holds after each scan until the navigator's
 VISION_POSITION_ESTIMATE, so every recorded scan is answered once, whatever this machine's speed.
 
 Score: the estimate (VPE back in the map frame: x, -y, -z, -yaw), stamped with the recorded time
-of the scan it answers, against the reference poses interpolated at those times, planar (the
+of the scan it answers moved to the moment the sweep passed the scanner's front (the log stamps
+the first beam, the navigator estimates the pose at the front), against the reference poses interpolated at those times, planar (the
 references have no height), after evo's origin alignment of SE(3) poses (the log's frame and the
 navigator's map frame differ by a rigid transform: position and heading of the first pose).
 """
@@ -117,7 +118,9 @@ def pp_table(log: LaserLog) -> dict[str, str]:
     rpm = round(60.0 / log.period_s())
     if rpm < 1:
         raise LogError(f"{log.source}: scan period {log.period_s():.3f} s is too slow to emulate")
-    return {"MODL": f"replay of {log.source.name}", "DMIN": str(dmin), "DMAX": str(dmax),
+    # MODL travels in a SCIP line: printable ASCII without the field terminator ';'.
+    stem = "".join(c for c in log.source.stem if c.isascii() and c.isprintable() and c != ";")[:40]
+    return {"MODL": f"replay({stem})", "DMIN": str(dmin), "DMAX": str(dmax),
             "ARES": str(ares), "AMIN": str(amin), "AMAX": str(amax), "AFRT": str(afrt),
             "SCAN": str(rpm)}
 
@@ -185,8 +188,18 @@ class Replay:
         # Vertical first: at a shared instant its scan is written before the horizontal one.
         self.loop.add(self.lidar_v)
         self.loop.add(self.lidar_h)
-        self.loop.on_stall = lambda hold, now: None
         self.mavlink_path = self.stub.links[0].link.path
+        # An estimate is the pose when the sweep passed the scanner's front (as harness/rig.py
+        # judges a run): from the recorded stamp, that is this much later (or earlier).
+        m, period = self.model, log.period_s()
+        front = m.afrt / m.ares * period  # after the sweep's step 0
+        self.front_delay_s = (front - m.amin / m.ares * period if log.stamp == "first"
+                              else front - period)
+
+    @property
+    def answers(self) -> int:
+        """Estimates received so far (every VISION_POSITION_ESTIMATE counts)."""
+        return self._answers
 
     def _on_scan(self, dev: ScipDevice, now: float) -> None:
         k = self.source.served - 1  # the revolution just written
@@ -204,7 +217,8 @@ class Replay:
         if k not in self.est_rows:
             # NED-style map frame at the MAVLink boundary (CONTRACT.md): back to the map frame,
             # stamped with the recorded time of the scan it answers.
-            self.est_rows[k] = (self.log.scans[k].t, msg.x, -msg.y, -msg.z, -msg.yaw)
+            t = self.log.scans[k].t + self.front_delay_s
+            self.est_rows[k] = (t, msg.x, -msg.y, -msg.z, -msg.yaw)
 
     def _scanner_ready(self, dev: ScipDevice, required: bool) -> bool:
         return dev.streaming or (not required and dev.port.connects == 0)
@@ -220,7 +234,7 @@ class Replay:
     def gate(self) -> None:
         """While the navigator sets up its devices simulated time waits, so no recorded scan is
         measured before it listens."""
-        if not self.loop.holding and not self.lidar_h.streaming and not self.devices_ready():
+        if not self.loop.holding and not self.devices_ready():
             self.loop.hold(self.devices_ready, self.stall_timeout_s * 4, "navigator setting up")
 
     def done(self) -> bool:
@@ -256,8 +270,8 @@ def drive(rp: Replay, nav: NavProcess) -> str:
             stalls_seen = loop.stats.stalls
             if consecutive >= MAX_CONSECUTIVE_STALLS:
                 return f"navigator not answering: {consecutive} lockstep stalls in a row"
-        elif rp._answers != answers_seen:
-            answers_seen = rp._answers
+        elif rp.answers != answers_seen:
+            answers_seen = rp.answers
             consecutive = 0
         connected = rp.lidar_h.port.connects > 0 or rp.stub.links[0].link.port.connects > 0
         if not connected and time.monotonic() - wall0 > OPEN_TIMEOUT_S:
@@ -277,7 +291,10 @@ def reference_trajectory(log: LaserLog) -> Trajectory:
 def score(reference: Trajectory, estimate: Trajectory) -> dict[str, float | int]:
     """ATE (RMSE, max) and heading error (RMSE, max) of the planar estimate against the reference
     interpolated at the estimate's times, after origin alignment (first pose, SE(3))."""
-    inside = (estimate.t >= reference.t[0]) & (estimate.t <= reference.t[-1]) if len(reference) else []
+    inside = np.zeros(len(estimate), dtype=bool)
+    if len(reference):
+        # Only where the reference is known: it is interpolated, never extrapolated.
+        inside = (estimate.t >= reference.t[0]) & (estimate.t <= reference.t[-1])
     est = Trajectory(estimate.t[inside], estimate.xyz[inside].copy(), estimate.yaw[inside])
     est.xyz[:, 2] = 0.0  # the references are planar: height is not scored
     if len(est) < 2 or len(reference) < 2:
@@ -302,10 +319,12 @@ def replay_log(
     topic: str | None,
     fmt: str | None,
     max_ate: float = DEFAULT_MAX_ATE_M,
-    alpha_deg: float = DEFAULT_ALPHA_DEG,
+    alpha_deg: float | None = None,
     stall_timeout_s: float = STALL_TIMEOUT_S,
 ) -> int:
-    """Replay `path` into the navigator; exit status 0 pass, 1 fail, 2 bad input."""
+    """Replay `path` into the navigator; exit status 0 pass, 1 fail, 2 bad input. The estimate
+    passes when its ATE RMSE is below `max_ate` (m); `alpha_deg` is the wall grid angle given to
+    the navigator (default: the recording's own when it says, else 90)."""
     path = Path(path)
     try:
         log = read_log(path, fmt, topic)
@@ -320,10 +339,13 @@ def replay_log(
     (workdir / "mission.toml").write_text(MISSION_TOML)
     link_dir = Path(tempfile.mkdtemp(prefix="hil-replay-"))
     rate_hz = 1.0 / log.period_s()
+    if alpha_deg is None:
+        alpha_deg = log.alpha_deg if log.alpha_deg is not None else DEFAULT_ALPHA_DEG
     wall0 = time.monotonic()
     rp: Replay | None = None
     proc: NavProcess | None = None
     end_reason = "not started"
+    interrupted = False
     try:
         rp = Replay(log, link_dir, stall_timeout_s)
         values = {
@@ -346,7 +368,7 @@ def replay_log(
             return 2
         end_reason = drive(rp, proc)
     except KeyboardInterrupt:
-        end_reason = "interrupted"
+        end_reason, interrupted = "interrupted", True
     finally:
         nav_exit = proc.stop() if proc is not None else None
         if rp is not None:
@@ -361,8 +383,10 @@ def replay_log(
     doc: dict = {
         "log": str(path), "scan_topic": log.scan_topic, "pose_topic": log.pose_topic or None,
         "scans": len(log), "answered": answered, "end_reason": end_reason,
-        "rate_hz": rate_hz, "pp": pp, "max_ate_m": max_ate, "nav_exit": nav_exit,
+        "rate_hz": rate_hz, "alpha_deg": alpha_deg, "pp": pp, "max_ate_m": max_ate, "nav_exit": nav_exit,
         "wall_s": time.monotonic() - wall0,
+        "stalls": rp.loop.stats.stalls if rp is not None else 0,
+        "notes": log.notes,
         "navigator": proc.command_line if proc is not None else None,
     }
     passed = ran
@@ -378,6 +402,8 @@ def replay_log(
         tail = proc.stderr_tail()
         if tail:
             print("navigator stderr (last lines):\n" + tail, file=sys.stderr)
+    if interrupted:
+        raise KeyboardInterrupt  # after the files are written, as `hil run` does
     return 0 if passed else 1
 
 
@@ -400,5 +426,6 @@ def _report(d: dict) -> str:
                   f"- heading RMSE {d['heading_rmse_deg']:.3f} deg, max {d['heading_max_deg']:.3f} deg"]
     else:
         lines.append("- no reference poses in the log: not scored")
+    lines += [f"- note: {n}" for n in d["notes"]]
     lines.append(f"- wall time {d['wall_s']:.1f} s")
     return "\n".join(lines) + "\n"

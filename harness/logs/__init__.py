@@ -64,6 +64,11 @@ class LaserLog:
     poses: np.ndarray | None = None  # (N, 4): t, x, y, yaw
     scan_topic: str = ""
     pose_topic: str = ""
+    # What a scan's time marks: "first", its first beam (sensor_msgs/LaserScan's convention,
+    # taken for CARMEN too), or "end", the end of the revolution (our own recordings).
+    stamp: str = "first"
+    # The wall grid angle, when the recording says it (our own recordings' navigator metadata).
+    alpha_deg: float | None = None
     notes: list[str] = field(default_factory=list)
 
     def __len__(self) -> int:

@@ -14,7 +14,7 @@ from foxglove_schemas_protobuf.LaserScan_pb2 import LaserScan as FoxScan
 from foxglove_schemas_protobuf.PoseInFrame_pb2 import PoseInFrame
 from mcap.exceptions import McapError
 from mcap.reader import make_reader
-from rosbags.typesys import Stores, get_typestore
+from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
 from harness.logs import LaserLog, LogError, Scan, ros
 
@@ -38,6 +38,13 @@ class _Decoder:
     def __init__(self) -> None:
         self._ros1 = get_typestore(Stores.ROS1_NOETIC)
         self._ros2 = get_typestore(Stores.ROS2_HUMBLE)
+
+    def learn(self, encoding: str, kind: str, schema_text: str) -> None:
+        """Register a type the stock typestore lacks (tf2_msgs is not in rosbags' ROS 1 store)
+        from the definition the file carries."""
+        store = self._ros1 if encoding == "ros1" else self._ros2
+        if kind not in store.types and schema_text:
+            store.register(get_types_from_msg(schema_text, kind))
 
     def ros(self, data: bytes, encoding: str, kind: str) -> object:
         if encoding == "ros1":
@@ -63,8 +70,19 @@ def _fox_pose(data: bytes, kind: str, log_ns: int) -> tuple[float, float, float,
     return (t, p.x, p.y, ros.yaw_of(q))
 
 
+def _recorded_alpha(reader: object) -> float | None:
+    """The alpha a harness run was flown with (its "navigator" metadata record), if any."""
+    for m in reader.iter_metadata():  # type: ignore[attr-defined]
+        if m.name == "navigator" and "alpha" in m.metadata:
+            try:
+                return float(m.metadata["alpha"])
+            except ValueError:
+                return None
+    return None
+
+
 def read_mcap(path: Path, topic: str | None = None) -> LaserLog:
-    """Read the LaserScan channel (the only one, `/lidar_h/scan`, or `topic`) and the reference
+    """Read the LaserScan channel (`topic`, else `/lidar_h/scan`, else the first by name) and the reference
     poses of an MCAP file."""
     try:
         f = open(path, "rb")
@@ -79,6 +97,7 @@ def read_mcap(path: Path, topic: str | None = None) -> LaserLog:
         if summary is None:
             raise LogError(f"{path}: MCAP file without a summary (unfinished recording?); "
                            "rewrite it with `mcap recover`")
+        notes: list[str] = []
         kinds: dict[str, str] = {}
         encodings: dict[str, str] = {}
         for ch in summary.channels.values():
@@ -87,13 +106,21 @@ def read_mcap(path: Path, topic: str | None = None) -> LaserLog:
         scan_topics = [t for t, k in kinds.items() if k in (ros.LASER_SCAN, FOX_SCAN)]
         if topic is None and OWN_SCAN_TOPIC in scan_topics:
             topic = OWN_SCAN_TOPIC
-        scan_topic = ros.pick_scan_topic(path, scan_topics, kinds, topic)
+        scan_topic = ros.pick_scan_topic(path, scan_topics, kinds, topic, notes)
         pose_topic = ros.pick_pose_topic([
             t for t, k in kinds.items()
             if (k in ros.POSE_TYPES or k in FOX_POSES) and "estimate" not in t.lower()])
-        tf_topics = [t for t, k in kinds.items() if k == ros.TF]
+        tf_topics = [t for t, k in kinds.items() if k in ros.TF_TYPES]
         wanted = [scan_topic, *tf_topics, *([pose_topic] if pose_topic else [])]
         dec = _Decoder()
+        for ch in summary.channels.values():
+            sch = summary.schemas.get(ch.schema_id)
+            if ch.topic in wanted and ch.message_encoding in ("ros1", "cdr") and sch is not None:
+                try:
+                    dec.learn(ch.message_encoding, kinds[ch.topic], sch.data.decode(errors="replace"))
+                except Exception as e:  # a definition rosbags cannot parse  # noqa: BLE001
+                    raise LogError(f"{path}: topic {ch.topic}: bad {sch.encoding} schema "
+                                   f"{sch.name}: {e}") from None
         scans: list[Scan] = []
         poses: list[tuple[float, float, float, float]] = []
         chains: dict[tuple[str, str], list] = {}
@@ -121,9 +148,12 @@ def read_mcap(path: Path, topic: str | None = None) -> LaserLog:
                 except Exception as e:  # a truncated or foreign message  # noqa: BLE001
                     raise LogError(f"{path}: topic {ch.topic}: cannot decode a {kind} "
                                    f"({enc}) at {msg.log_time * 1e-9:.6f} s: {e}") from None
+            alpha = _recorded_alpha(reader)
         except (McapError, EOFError) as e:
             raise LogError(f"{path}: damaged MCAP file: {e}") from None
-    log = LaserLog(path, scans, scan_topic=scan_topic)
+    # Our recorder writes a scan when its revolution ends (harness/rig.py); ROS stamps the first beam.
+    stamp = "end" if kinds[scan_topic] == FOX_SCAN else "first"
+    log = LaserLog(path, scans, notes=notes, scan_topic=scan_topic, stamp=stamp, alpha_deg=alpha)
     if poses:
         log.poses, log.pose_topic = np.asarray(poses, dtype=float), pose_topic or ""
     elif (got := ros.pick_tf(chains, frame)) is not None:

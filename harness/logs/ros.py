@@ -13,7 +13,7 @@ from harness.logs import LogError, Scan
 LASER_SCAN = "sensor_msgs/msg/LaserScan"
 ODOMETRY = "nav_msgs/msg/Odometry"
 POSE_STAMPED = "geometry_msgs/msg/PoseStamped"
-TF = "tf2_msgs/msg/TFMessage"
+TF_TYPES = ("tf2_msgs/msg/TFMessage", "tf/msg/tfMessage")
 POSE_TYPES = (ODOMETRY, POSE_STAMPED)
 # Topic names that say "this is the reference", best first, when a log has several pose topics.
 REFERENCE_HINTS = ("truth", "ground", "reference", "gt", "mocap", "vicon", "map", "pose", "odom")
@@ -73,8 +73,9 @@ def tf_rows(msg: object, log_ns: int) -> list[tuple[str, str, tuple[float, float
 
 
 def pick_scan_topic(path: Path, scans: list[str], all_topics: dict[str, str],
-                    topic: str | None) -> str:
-    """The LaserScan topic to replay: the one asked for, or the only one."""
+                    topic: str | None, notes: list[str]) -> str:
+    """The LaserScan topic to replay: the one asked for, else the first by name (`hil
+    replay-log --topic` documents that default; `notes` says which were left out)."""
     if topic is not None:
         if topic in scans:
             return topic
@@ -85,10 +86,11 @@ def pick_scan_topic(path: Path, scans: list[str], all_topics: dict[str, str],
     if not scans:
         have = ", ".join(f"{t} ({k})" for t, k in sorted(all_topics.items())) or "none"
         raise LogError(f"{path}: no sensor_msgs/LaserScan topic (topics: {have})")
+    chosen = sorted(scans)[0]
     if len(scans) > 1:
-        raise LogError(f"{path}: several LaserScan topics ({', '.join(sorted(scans))}): "
-                       "choose one with --topic")
-    return scans[0]
+        notes.append(f"several LaserScan topics ({', '.join(sorted(scans))}): replaying "
+                     f"{chosen}; choose another with --topic")
+    return chosen
 
 
 def pick_pose_topic(topics: list[str]) -> str | None:
