@@ -61,6 +61,9 @@ pub struct Config {
     pub floor_clearance_m: f64,
     /// The floor filter acts only above this height (on the ground every beam is near it), metres.
     pub floor_filter_min_height_m: f64,
+    /// Horizontal beams ending higher than this below the ceiling are dropped (they hit the
+    /// ceiling when the airframe tilts), once the vertical scanner has seen the ceiling, metres.
+    pub ceiling_clearance_m: f64,
 
     // --- step 2: segmentation ---
     /// Range-jump threshold at zero range, metres: neighbours farther apart start a new cluster.
@@ -98,6 +101,10 @@ pub struct Config {
     pub heading_weight: HeadingWeight,
     /// Predict the heading with the autopilot's yaw rate before reading the walls.
     pub gyro_prediction: bool,
+    /// With the gyro prediction, lines whose residual is farther than this from it do not vote
+    /// (the prediction is good to a degree per frame; a line far off it is no wall: the tilted
+    /// scan plane meeting a ceiling, a floor or a table top), degrees.
+    pub heading_max_step_deg: f64,
 
     // --- steps 5-6: association ---
     /// Mutual nearest point features must lie within this gate, metres.
@@ -131,6 +138,11 @@ pub struct Config {
     pub degeneracy_ratio: f64,
     /// Time constant of the low-pass filter on differenced positions (velocity), seconds.
     pub velocity_tau_s: f64,
+    /// Predict with the horizontal acceleration the tilt implies (thrust holding the weight),
+    /// so that an axis the walls leave unobserved follows the vehicle instead of coasting.
+    pub tilt_acceleration: bool,
+    /// Linear drag of the airframe per unit mass, 1/s: acceleration = g tan(tilt) - drag * v.
+    pub drag_per_s: f64,
     /// A gap between scans longer than this counts as scanner loss: velocity and prediction
     /// restart from rest, seconds.
     pub scanner_loss_timeout_s: f64,
@@ -142,6 +154,10 @@ pub struct Config {
     pub floor_group_m: f64,
     /// Floor candidates must be at least this long, metres.
     pub floor_min_length_m: f64,
+    /// The floor may come nearer by this between vertical scans (plus the vertical speed
+    /// limit times the time since the last height); a nearer farthest line is a table top or a
+    /// sill with the floor out of view, metres.
+    pub floor_jump_m: f64,
     /// Time constant of the low-pass filter on differenced heights (vertical velocity), seconds.
     pub vertical_velocity_tau_s: f64,
 
@@ -191,6 +207,7 @@ impl Default for Config {
             },
             floor_clearance_m: 0.15,
             floor_filter_min_height_m: 0.4,
+            ceiling_clearance_m: 0.15,
             jump_base_m: 0.2,
             jump_per_m: 0.05,
             split_threshold_m: 0.12,
@@ -206,6 +223,7 @@ impl Default for Config {
             heading_min_line_m: 0.4,
             heading_weight: HeadingWeight::Information,
             gyro_prediction: true,
+            heading_max_step_deg: 6.0,
             point_gate_m: 0.3,
             line_angle_gate_deg: 6.0,
             line_offset_gate_m: 0.3,
@@ -220,10 +238,13 @@ impl Default for Config {
             line_weight_per_m: 1.0,
             degeneracy_ratio: 0.02,
             velocity_tau_s: 0.1,
+            tilt_acceleration: true,
+            drag_per_s: 0.3,
             scanner_loss_timeout_s: 0.5,
             floor_max_tilt_deg: 8.0,
             floor_group_m: 0.10,
             floor_min_length_m: 0.2,
+            floor_jump_m: 0.25,
             vertical_velocity_tau_s: 0.2,
             rpt_xy_e: 1.0,
             rpt_xy_w: 0.99,
@@ -310,6 +331,10 @@ impl Config {
             ("degeneracy_ratio", self.degeneracy_ratio),
             ("floor_clearance_m", self.floor_clearance_m),
             ("floor_filter_min_height_m", self.floor_filter_min_height_m),
+            ("ceiling_clearance_m", self.ceiling_clearance_m),
+            ("heading_max_step_deg", self.heading_max_step_deg),
+            ("floor_jump_m", self.floor_jump_m),
+            ("drag_per_s", self.drag_per_s),
             ("floor_max_tilt_deg", self.floor_max_tilt_deg),
             ("floor_group_m", self.floor_group_m),
             ("floor_min_length_m", self.floor_min_length_m),

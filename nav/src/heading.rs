@@ -46,7 +46,13 @@ pub struct HeadingTracker {
     initialized: bool,
     /// (residual, weight) of this frame's voting lines; kept to avoid allocating per frame.
     votes: Vec<(f64, f64)>,
+    /// The votes within the gate around the prediction.
+    gated: Vec<(f64, f64)>,
 }
+
+/// The consensus of the lines near the gyro prediction is taken when its support is at least
+/// this share of the strongest consensus overall.
+pub const GATED_MIN_SHARE: f64 = 0.25;
 
 impl HeadingTracker {
     /// `alpha`, `outlier` in radians; lines shorter than `min_line` metres do not vote.
@@ -69,6 +75,7 @@ impl HeadingTracker {
             psi: 0.0,
             initialized: false,
             votes: Vec::with_capacity(64),
+            gated: Vec::with_capacity(64),
         }
     }
 
@@ -96,6 +103,25 @@ impl HeadingTracker {
     /// The first frame with lines defines the map frame: `psi_0 = -consensus` of the residuals
     /// at psi = 0, so the wall direction nearest the initial heading becomes map x.
     pub fn update(&mut self, lines: &mut [Line], prediction: f64) -> HeadingUpdate {
+        self.update_within(lines, prediction, f64::INFINITY)
+    }
+
+    /// As `update`, with only the lines within `max_step` (radians) of the prediction voting.
+    /// With a gyro prediction the rotation left to find is a fraction of a degree; a line far
+    /// from it is no wall (a tilted scan plane meeting a ceiling, a floor or a table top draws
+    /// a long straight line across the heading) and must not pull the consensus its way.
+    /// The first frame is never gated: it defines the map frame.
+    pub fn update_within(
+        &mut self,
+        lines: &mut [Line],
+        prediction: f64,
+        max_step: f64,
+    ) -> HeadingUpdate {
+        let max_step = if self.initialized {
+            max_step
+        } else {
+            f64::INFINITY
+        };
         let prev = self.psi;
         let pred = if self.initialized {
             wrap_pi(prev + prediction)
@@ -109,7 +135,30 @@ impl HeadingTracker {
                 self.weight(l),
             ));
         }
-        let Some((c, used)) = consensus(&self.votes, self.alpha, self.outlier) else {
+        let all = consensus_with_support(&self.votes, self.alpha, self.outlier);
+        // The consensus of the lines near the prediction wins unless it is a minor one: a
+        // gyro that reads nothing while the vehicle turns (or a stale one) must not freeze
+        // the heading, so a much stronger consensus elsewhere still counts.
+        let chosen = if max_step.is_finite() {
+            self.gated.clear();
+            self.gated
+                .extend(self.votes.iter().filter(|(r, _)| r.abs() <= max_step));
+            match (
+                consensus_with_support(&self.gated, self.alpha, self.outlier),
+                all,
+            ) {
+                // The gate picks the mode; every line near it refines it (a gate cutting
+                // through the walls' spread would bias the mean).
+                (Some(g), Some(a)) if g.2 >= GATED_MIN_SHARE * a.2 => {
+                    let (c, used) = refine(&self.votes, g.0, self.alpha, self.outlier);
+                    Some((c, used, g.2))
+                }
+                (_, a) => a,
+            }
+        } else {
+            all
+        };
+        let Some((c, used, _)) = chosen else {
             for l in lines.iter_mut() {
                 l.on_grid = false;
                 l.grid_inlier = false;
@@ -156,6 +205,15 @@ pub fn direction_sigma(l: &Line) -> f64 {
 /// supporting weight within `tol`, refined by the weighted mean of its inliers. Returns the
 /// consensus and the number of inliers; None without votes.
 pub fn consensus(votes: &[(f64, f64)], alpha: f64, tol: f64) -> Option<(f64, usize)> {
+    consensus_with_support(votes, alpha, tol).map(|(c, n, _)| (c, n))
+}
+
+/// As `consensus`, also returning the supporting weight of the mode.
+pub fn consensus_with_support(
+    votes: &[(f64, f64)],
+    alpha: f64,
+    tol: f64,
+) -> Option<(f64, usize, f64)> {
     let support = |c: f64| -> f64 {
         votes
             .iter()
@@ -164,7 +222,7 @@ pub fn consensus(votes: &[(f64, f64)], alpha: f64, tol: f64) -> Option<(f64, usi
             .sum()
     };
     // O(n^2) over a few dozen lines: robust against outlier walls where a plain mean is not.
-    let (mut c, best) =
+    let (c, best) =
         votes
             .iter()
             .map(|&(r, _)| (r, support(r)))
@@ -175,6 +233,13 @@ pub fn consensus(votes: &[(f64, f64)], alpha: f64, tol: f64) -> Option<(f64, usi
     if best <= 0.0 {
         return None;
     }
+    let (c, used) = refine(votes, c, alpha, tol);
+    Some((c, used, best))
+}
+
+/// Weighted mean of the residuals within `tol` of `c`, three times over; returns the refined
+/// consensus and its number of inliers.
+fn refine(votes: &[(f64, f64)], mut c: f64, alpha: f64, tol: f64) -> (f64, usize) {
     let mut used = 0;
     for _ in 0..3 {
         let (mut sw, mut swr) = (0.0, 0.0);
@@ -192,7 +257,7 @@ pub fn consensus(votes: &[(f64, f64)], alpha: f64, tol: f64) -> Option<(f64, usi
         }
         c = paper_mod(c + swr / sw, alpha);
     }
-    Some((c, used))
+    (c, used)
 }
 
 #[cfg(test)]

@@ -22,7 +22,19 @@ pub struct HeightResult {
     pub ok: bool,
     /// Length of the floor line used, metres.
     pub floor_length: f64,
+    /// The height came from a table top or sill of known height, the floor being out of view.
+    pub from_surface: bool,
+    /// Distance of the ceiling above the body origin, metres, when a ceiling line is in view.
+    pub ceiling: Option<f64>,
 }
+
+/// Most horizontal surfaces (table tops, sills) whose height above the floor is remembered.
+const MAX_SURFACES: usize = 8;
+/// A ceiling line must lie this far above the body origin, metres (on the ground the floor
+/// itself, fitted through the scanner's origin, may show its normal up).
+const MIN_CEILING_M: f64 = 0.5;
+/// Two surfaces within this of each other are one, metres.
+const SURFACE_MERGE_M: f64 = 0.05;
 
 pub struct HeightEstimator {
     geom: ScanGeometry,
@@ -33,9 +45,15 @@ pub struct HeightEstimator {
     max_tilt: f64,
     group: f64,
     min_length: f64,
+    jump: f64,
+    max_vz: f64,
     table: BeamTable,
     pts: Vec<BeamPoint>,
     lines: Vec<Line>,
+    /// Last accepted height and its scan time.
+    last: Option<(f64, f64)>,
+    /// Heights above the floor of the horizontal surfaces seen together with the floor.
+    surfaces: Vec<(f64, u32)>,
 }
 
 impl HeightEstimator {
@@ -49,14 +67,24 @@ impl HeightEstimator {
             max_tilt: cfg.floor_max_tilt_deg.to_radians(),
             group: cfg.floor_group_m,
             min_length: cfg.floor_min_length_m,
+            jump: cfg.floor_jump_m,
+            max_vz: cfg.max_speed_z_mps,
             table: BeamTable::default(),
             pts: Vec::with_capacity(geom.amax.saturating_sub(geom.amin) as usize + 1),
             lines: Vec::with_capacity(32),
+            last: None,
+            surfaces: Vec::with_capacity(MAX_SURFACES),
         }
     }
 
     /// The floor lines of the last scan are in `lines()`; this returns the height.
     /// `roll`, `pitch`: MAVLink (NED/FRD) attitude, radians.
+    ///
+    /// Beyond the paper: the floor cannot come nearer faster than the vehicle can descend. A
+    /// farthest horizontal line well above the last height is a table top or a sill with the
+    /// floor out of view (a row of tables leaves only narrow gaps): the height is then that
+    /// surface's depth plus its height above the floor, learned while both were in view, or
+    /// unknown (`ok` false) when no known surface fits.
     pub fn process(&mut self, scan: &Scan, roll: f64, pitch: f64) -> HeightResult {
         let proj = Projection::new(&self.mount, roll, pitch, Plane::Xz, self.dmin, self.dmax);
         scan_to_points(&self.geom, scan, &proj, &mut self.table, &mut self.pts);
@@ -64,10 +92,23 @@ impl HeightEstimator {
         // Candidates: normal pointing down (a = -90 degrees in the x-z plane), long enough.
         // A candidate's height is its midpoint's depth, not its Hesse d: a short piece tilted by
         // a degree or two far out (next to a wall foot) has a d well beyond the floor's.
-        let floorish = |l: &&Line| {
-            paper_mod(l.a + FRAC_PI_2, TAU).abs() < self.max_tilt && l.length >= self.min_length
+        let (max_tilt, min_length) = (self.max_tilt, self.min_length);
+        let floorish = move |l: &&Line| {
+            paper_mod(l.a + FRAC_PI_2, TAU).abs() < max_tilt && l.length >= min_length
         };
         let depth = |l: &Line| -0.5 * (l.p0[1] + l.p1[1]);
+        // The ceiling: the lowest horizontal line above with its normal pointing up.
+        let ceiling = self
+            .lines
+            .iter()
+            .filter(|l| paper_mod(l.a - FRAC_PI_2, TAU).abs() < max_tilt && l.length >= min_length)
+            .map(|l| -depth(l))
+            .filter(|&e| e > MIN_CEILING_M)
+            .reduce(f64::min);
+        let none = HeightResult {
+            ceiling,
+            ..HeightResult::default()
+        };
         let Some(farthest) = self
             .lines
             .iter()
@@ -75,21 +116,104 @@ impl HeightEstimator {
             .map(depth)
             .reduce(f64::max)
         else {
-            return HeightResult::default();
+            return none;
         };
-        let floor = self
+        let Some(floor) = self
             .lines
             .iter()
             .filter(floorish)
             .filter(|l| depth(l) >= farthest - self.group)
-            .reduce(|a, b| if b.length > a.length { b } else { a });
-        match floor {
-            Some(l) => HeightResult {
-                height: depth(l),
-                ok: depth(l) > 0.0,
-                floor_length: l.length,
-            },
-            None => HeightResult::default(),
+            .reduce(|a, b| if b.length > a.length { b } else { a })
+            .copied()
+        else {
+            return none;
+        };
+        let t = scan.timestamp_s;
+        let h = depth(&floor);
+        // How far the height may have changed since the last accepted one.
+        let window = |at: f64| {
+            let dt = if t.is_finite() && t > at { t - at } else { 0.0 };
+            self.jump + self.max_vz * dt
+        };
+        match self.last {
+            Some((last, at)) if h < last - window(at) => {
+                // The floor is out of view: a known surface at the right depth gives the height.
+                let w = window(at);
+                let best = self
+                    .lines
+                    .iter()
+                    .filter(floorish)
+                    .flat_map(|l| {
+                        self.surfaces
+                            .iter()
+                            .map(move |&(s, _)| (depth(l) + s, l.length))
+                    })
+                    .filter(|&(hs, _)| (hs - last).abs() < w)
+                    .min_by(|a, b| (a.0 - last).abs().total_cmp(&(b.0 - last).abs()));
+                match best {
+                    Some((hs, len)) if hs > 0.0 => {
+                        self.last = Some((hs, t));
+                        HeightResult {
+                            height: hs,
+                            ok: true,
+                            floor_length: len,
+                            from_surface: true,
+                            ceiling,
+                        }
+                    }
+                    _ => none,
+                }
+            }
+            _ => {
+                if h > 0.0 {
+                    self.last = Some((h, t));
+                    self.learn_surfaces(h);
+                }
+                HeightResult {
+                    height: h,
+                    ok: h > 0.0,
+                    floor_length: floor.length,
+                    from_surface: false,
+                    ceiling,
+                }
+            }
+        }
+    }
+
+    /// Remember the heights above the floor (at depth `floor`) of the other horizontal lines.
+    fn learn_surfaces(&mut self, floor: f64) {
+        let (max_tilt, min_length) = (self.max_tilt, self.min_length);
+        let min_offset = self.group.max(SURFACE_MERGE_M) + SURFACE_MERGE_M;
+        for l in &self.lines {
+            if !(paper_mod(l.a + FRAC_PI_2, TAU).abs() < max_tilt && l.length >= min_length) {
+                continue;
+            }
+            let above = floor + 0.5 * (l.p0[1] + l.p1[1]);
+            if above < min_offset {
+                continue;
+            }
+            match self
+                .surfaces
+                .iter_mut()
+                .find(|(s, _)| (*s - above).abs() < SURFACE_MERGE_M)
+            {
+                Some((s, n)) => {
+                    // running mean, with a memory of a few dozen sightings
+                    *n = (*n + 1).min(32);
+                    *s += (above - *s) / *n as f64;
+                }
+                None => {
+                    if self.surfaces.len() == MAX_SURFACES {
+                        // forget the least seen
+                        if let Some(k) =
+                            (0..self.surfaces.len()).min_by_key(|&k| self.surfaces[k].1)
+                        {
+                            self.surfaces.swap_remove(k);
+                        }
+                    }
+                    self.surfaces.push((above, 1));
+                }
+            }
         }
     }
 

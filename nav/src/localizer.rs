@@ -101,6 +101,8 @@ pub struct Localizer {
     z: f64,
     vz: f64,
     height_ok: bool,
+    /// Height of the ceiling above the floor, once the vertical scanner has seen it.
+    ceiling: Option<f64>,
     last_vertical_t: Option<f64>,
     est: Estimate,
 }
@@ -147,6 +149,7 @@ impl Localizer {
             z: 0.0,
             vz: 0.0,
             height_ok: false,
+            ceiling: None,
             last_vertical_t: None,
             est: Estimate::default(),
         }
@@ -194,6 +197,15 @@ impl Localizer {
         if self.height_ok && self.z > c.floor_filter_min_height_m {
             proj.min_z = -self.z + c.floor_clearance_m;
         }
+        // Likewise the ceiling, once the vertical scanner has seen it: tilted, the scan plane
+        // meets it in a straight line across the heading (through a window or a door too) that
+        // moves with the tilt, not with the vehicle.
+        if let (true, Some(ceiling)) = (
+            self.height_ok && self.z > c.floor_filter_min_height_m,
+            self.ceiling,
+        ) {
+            proj.max_z = (ceiling - self.z - c.ceiling_clearance_m).max(c.ceiling_clearance_m);
+        }
         if c.deskew {
             // A sweep takes a revolution; moving beams into the pose at the timestamp keeps a
             // wall straight while turning. MAVLink yaw rate is clockwise positive.
@@ -221,11 +233,15 @@ impl Localizer {
         );
 
         // Step 4. MAVLink yaw rate is clockwise positive; map yaw is counter-clockwise.
-        let prediction = match (self.cfg.gyro_prediction, att.yaw_rate) {
-            (true, Some(r)) if r.is_finite() => -r * dt,
-            _ => 0.0,
+        let (prediction, max_step) = match (self.cfg.gyro_prediction, att.yaw_rate) {
+            (true, Some(r)) if r.is_finite() && dt > 0.0 => {
+                (-r * dt, self.cfg.heading_max_step_deg.to_radians())
+            }
+            _ => (0.0, f64::INFINITY),
         };
-        let hu = self.heading.update(&mut self.lines, prediction);
+        let hu = self
+            .heading
+            .update_within(&mut self.lines, prediction, max_step);
         let mut est = Estimate {
             // a timestamp that is no number keeps the last one (the frame still counts)
             t: if t.is_finite() { t } else { self.est.t },
@@ -254,11 +270,17 @@ impl Localizer {
 
         // Steps 5-7.
         let (mut points_matched, mut lines_matched) = (0, 0);
+        // Beyond the paper: the tilt is the horizontal acceleration (thrust along body z holding
+        // the weight, less the drag), so the prediction follows the vehicle along directions the
+        // walls leave unobserved (a corridor's axis while it accelerates and the far end wall
+        // drops out of the tilted scan plane).
+        let acc = self.tilt_acceleration(att, psi);
         if self.reference.valid {
-            let pred = [
-                self.pos[0] + self.vel[0] * dt,
-                self.pos[1] + self.vel[1] * dt,
+            let v_mid = [
+                self.vel[0] + 0.5 * acc[0] * dt,
+                self.vel[1] + 0.5 * acc[1] * dt,
             ];
+            let pred = [self.pos[0] + v_mid[0] * dt, self.pos[1] + v_mid[1] * dt];
             let r = &self.reference;
             let t_pred = [pred[0] - r.pos[0], pred[1] - r.pos[1]];
             self.point_matches.clear();
@@ -297,9 +319,12 @@ impl Localizer {
             };
             let new_pos = [r.pos[0] + t_sol[0], r.pos[1] + t_sol[1]];
             if dt > 0.0 {
+                // Integrate the acceleration, correct by the innovation of the mean velocity
+                // over the frame (without acceleration: a low-pass of differenced positions).
                 let k = dt / (self.cfg.velocity_tau_s + dt);
-                for ((v, new), old) in self.vel.iter_mut().zip(new_pos).zip(self.pos) {
-                    *v += k * ((new - old) / dt - *v);
+                for i in 0..2 {
+                    let measured = (new_pos[i] - self.pos[i]) / dt;
+                    self.vel[i] += acc[i] * dt + k * (measured - v_mid[i]);
                 }
             }
             self.pos = new_pos;
@@ -324,6 +349,33 @@ impl Localizer {
         est.lines_matched = lines_matched;
         self.est = est;
         est
+    }
+
+    /// Horizontal acceleration in the map frame from the tilt: thrust along the body z axis
+    /// with its vertical component holding the weight, less linear drag (`drag_per_s`).
+    /// Zero when `tilt_acceleration` is off, and on the ground (below the floor filter's height).
+    fn tilt_acceleration(&self, att: Attitude, psi: f64) -> [f64; 2] {
+        // On the ground the airframe rests on its legs whatever its tilt.
+        let airborne = self.height_ok && self.z > self.cfg.floor_filter_min_height_m;
+        if !self.cfg.tilt_acceleration || !airborne {
+            return [0.0; 2];
+        }
+        // Body z in the level frame (FLU, yaw-free).
+        let bz = crate::scan::mat_vec(
+            &crate::scan::level_from_body(att.roll, att.pitch),
+            [0.0, 0.0, 1.0],
+        );
+        if bz[2] < 0.5 {
+            return [0.0; 2]; // beyond 60 degrees of tilt the model means nothing
+        }
+        const G: f64 = 9.80665;
+        let (ax, ay) = (G * bz[0] / bz[2], G * bz[1] / bz[2]);
+        let (s, c) = psi.sin_cos();
+        let drag = self.cfg.drag_per_s;
+        [
+            c * ax - s * ay - drag * self.vel[0],
+            s * ax + c * ay - drag * self.vel[1],
+        ]
     }
 
     /// Keyframe policy (DESIGN.md step 7, beyond the paper): keep the reference while it still
@@ -368,6 +420,9 @@ impl Localizer {
         self.height_ok = r.ok;
         if !r.ok {
             return; // hold the last height; the flag tells the caller
+        }
+        if let Some(c) = r.ceiling {
+            self.ceiling = Some(r.height + c);
         }
         let t = scan.timestamp_s;
         // The vertical scanner has its own clock: differences of its own stamps only.

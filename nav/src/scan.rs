@@ -176,6 +176,9 @@ pub struct Projection {
     pub dmax_m: f64,
     /// Points lower than this in the level frame are dropped (`-inf` keeps all).
     pub min_z: f64,
+    /// Points higher than this in the level frame are dropped (`inf` keeps all): beams that
+    /// hit the ceiling when the airframe tilts.
+    pub max_z: f64,
     /// De-skew: yaw rate (counter-clockwise, rad/s) and velocity (level frame, m/s) of the
     /// vehicle during the sweep. Each beam is moved into the pose at the scan's timestamp.
     pub yaw_rate: f64,
@@ -200,6 +203,7 @@ impl Projection {
             dmin_m,
             dmax_m,
             min_z: f64::NEG_INFINITY,
+            max_z: f64::INFINITY,
             yaw_rate: 0.0,
             velocity: [0.0; 2],
         }
@@ -208,7 +212,8 @@ impl Projection {
 
 /// Step 1: raw ranges to points in the level frame, projected onto `plane`.
 /// Values outside [dmin, dmax] of the device (error codes) or of the configured clamps are
-/// dropped, and so are points below `min_z` in the level frame (beams that hit the floor).
+/// dropped, and so are points below `min_z` or above `max_z` in the level frame (beams that hit
+/// the floor or the ceiling).
 pub fn scan_to_points(
     geom: &ScanGeometry,
     scan: &Scan,
@@ -224,6 +229,7 @@ pub fn scan_to_points(
         dmin_m,
         dmax_m,
         min_z,
+        max_z,
         yaw_rate,
         velocity,
     } = *proj;
@@ -257,7 +263,7 @@ pub fn scan_to_points(
                 q[2],
             ];
         }
-        if q[2] < min_z {
+        if q[2] < min_z || q[2] > max_z {
             continue;
         }
         let p = match plane {

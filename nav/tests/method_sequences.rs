@@ -142,7 +142,12 @@ fn fast_turns_alias_by_alpha_without_gyro_and_track_with_it() {
 fn tilted_scan_plane_hitting_the_floor_is_not_a_wall() {
     // Nose down 0.15 rad at 1 m: forward beams meet the floor 6.6 m ahead, before the far wall,
     // in a straight line across the heading that travels with the vehicle.
-    let cfg = Config::default();
+    // The pose holds the tilt at constant speed, which no multirotor does (0.15 rad is 1.5 m/s^2
+    // of thrust): the tilt-acceleration prediction is off here, so it does not blur the point.
+    let cfg = Config {
+        tilt_acceleration: false,
+        ..Config::default()
+    };
     let (gh, gv) = (ScanGeometry::utm30lx(), ScanGeometry::urg04lx());
     let mut world = World {
         ceiling_m: 3.0,
