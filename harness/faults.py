@@ -8,9 +8,12 @@ catalogue does not know is an error naming it, never ignored.
 from __future__ import annotations
 
 import heapq
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
+
+from harness import impair
 
 if TYPE_CHECKING:
     from harness.rig import Rig
@@ -41,6 +44,24 @@ CATALOGUE: dict[str, Kind] = {
     "error_state": Kind("scanner", {"code": int, "duration_s": (int, float)},
                         "hardware error status `code` (21-97) for `duration_s`"),
     "time_jump": Kind("scanner", {"ms": int}, "the scanner's clock jumps by `ms`"),
+    "range_noise": Kind("scanner", {"sigma_m": (int, float), "duration_s": (int, float)},
+                        "extra Gaussian range noise of `sigma_m` for `duration_s`"),
+    "beam_dropout": Kind("scanner", {"probability": (int, float), "duration_s": (int, float)},
+                         "each beam returns nothing with `probability` for `duration_s`"),
+    "person": Kind("world", {"from": list, "to": list, "speed_mps": (int, float)},
+                   "a person (a 0.25 m cylinder, 1.8 m tall) walks from `from` to `to` [x, y]"),
+    "outlier_wall": Kind("world", {"from": list, "to": list, "duration_s": (int, float)},
+                         "a wall segment not in the floor plan (off the alpha grid if you draw it so)"),
+    "mavlink_loss": Kind("autopilot", {"probability": (int, float), "duration_s": (int, float), "both_ways": bool},
+                         "autopilot messages to the navigator lost with `probability` (and the navigator's too if `both_ways`)"),
+    "mavlink_corrupt": Kind("autopilot", {"probability": (int, float), "duration_s": (int, float), "both_ways": bool},
+                            "a bit flipped in a message with `probability` (bad CRC: the receiver drops it)"),
+    "mavlink_latency": Kind("autopilot", {"latency_s": (int, float), "duration_s": (int, float)},
+                            "autopilot messages reach the navigator `latency_s` late"),
+    "attitude_bias": Kind("autopilot", {"roll_deg": (int, float), "pitch_deg": (int, float)},
+                          "the attitude the navigator is told is off by a constant (a miscalibrated IMU)"),
+    "reject_offboard": Kind("autopilot", {"duration_s": (int, float)},
+                            "the autopilot refuses OFFBOARD for `duration_s` (TEMPORARILY_REJECTED)"),
     "wind": Kind("vehicle", {"velocity": list}, "air velocity [x, y, z] m/s (world) from now on"),
     "shove": Kind("vehicle", {"dv": list}, "a sudden velocity change [x, y, z] m/s (world)"),
     "force_yaw": Kind("vehicle", {"delta_deg": (int, float)}, "the vehicle is turned by `delta_deg` at once"),
@@ -60,6 +81,10 @@ def validate(entry: dict[str, Any], where: str) -> tuple[str, float, dict[str, A
     allowed = dict(spec.keys)
     if spec.target == "scanner":
         allowed["device"] = str
+    if kind in ("person", "outlier_wall"):
+        for key in ("from", "to"):
+            if key in entry:
+                _xy(entry[key], f"{where}: {key}")
     params = {}
     for k, v in entry.items():
         if k in ("kind", "at_s", "seed"):
@@ -72,6 +97,12 @@ def validate(entry: dict[str, Any], where: str) -> tuple[str, float, dict[str, A
     if spec.target == "scanner" and params.get("device", "lidar_h") not in SCANNERS:
         raise FaultError(f"{where}: device {params['device']!r}: expected one of {', '.join(SCANNERS)}")
     return kind, float(at), params
+
+
+def _xy(v: object, key: str) -> tuple[float, float]:
+    if not (isinstance(v, list) and len(v) == 2 and all(isinstance(x, int | float) for x in v)):
+        raise FaultError(f"`{key}` must be [x, y] in metres, found {v!r}")
+    return float(v[0]), float(v[1])
 
 
 class FaultSchedule:
@@ -99,7 +130,37 @@ class FaultSchedule:
 
     def _apply(self, kind: str, p: dict[str, Any], now: float) -> None:
         target = CATALOGUE[kind].target
-        if target == "scanner":
+        rig = self.rig
+        end = now + float(p.get("duration_s", math.inf))
+        if kind in ("range_noise", "beam_dropout"):
+            view = rig.view_h if p.get("device", "lidar_h") == "lidar_h" else rig.view_v
+            if kind == "range_noise":
+                view.noise = (float(p.get("sigma_m", 0.05)), now, end)
+            else:
+                view.dropout = (float(p.get("probability", 0.3)), now, end)
+        elif kind in ("person", "outlier_wall"):
+            p0, p1 = _xy(p.get("from"), "from"), _xy(p.get("to"), "to")
+            w = rig.sc.world
+            for view in (rig.view_h, rig.view_v):
+                if kind == "person":
+                    view.obstacles.append(impair.person(now, p0, p1, float(p.get("speed_mps", 1.2)), w.floor_m))
+                else:
+                    view.obstacles.append(impair.wall(now, end, p0, p1, w.floor_m, w.ceiling_m))
+        elif kind in ("mavlink_loss", "mavlink_corrupt", "mavlink_latency"):
+            li = rig.link_impairment
+            li.until = end
+            li.both_ways = bool(p.get("both_ways", False))
+            if kind == "mavlink_loss":
+                li.loss = float(p.get("probability", 0.3))
+            elif kind == "mavlink_corrupt":
+                li.corrupt = float(p.get("probability", 0.3))
+            else:
+                li.latency_s = float(p.get("latency_s", 0.1))
+        elif kind == "attitude_bias":
+            rig.stub.attitude_bias = (math.radians(p.get("roll_deg", 0.0)), math.radians(p.get("pitch_deg", 0.0)))
+        elif kind == "reject_offboard":
+            rig.stub.reject_offboard_until = end
+        elif target == "scanner":
             dev = self.rig.lidar_h if p.get("device", "lidar_h") == "lidar_h" else self.rig.lidar_v
             f = dev.faults
             actions: dict[str, Callable[[], None]] = {
@@ -118,8 +179,6 @@ class FaultSchedule:
         elif kind == "shove":
             self.rig.vehicle.shove(tuple(float(v) for v in p.get("dv", [0.5, 0.0, 0.0])))
         elif kind == "force_yaw":
-            import math
-
             v = self.rig.vehicle
             v.force_yaw(v.state.yaw + math.radians(p.get("delta_deg", 30.0)))
         elif kind == "inject_failure":

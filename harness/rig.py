@@ -20,6 +20,7 @@ from emulators.pixhawk.vehicle import AirframeParams, Vehicle
 from emulators.scip.device import ScipDevice
 from harness.faults import FaultSchedule
 from harness.frames import scenario_map_frame
+from harness.impair import ImpairedView, LinkImpairment
 from harness.judge import Evidence
 from harness.pilot import Pilot
 from harness.raycast import ScannerView
@@ -114,11 +115,19 @@ class Rig:
         self.pilot = Pilot(sc, self.stub) if sc.estimate_only else None
         self.mavlink_path = self.stub.links[0].link.path
 
+        # What the scanners see, through the impairments faults may switch on.
+        self.view_h = ImpairedView(ScannerView(sc.world, a.lidar_h, self.vehicle.pose_at),
+                                   np.random.default_rng(_seed(seed, "view_h")))
+        self.view_v = ImpairedView(ScannerView(sc.world, a.lidar_v, self.vehicle.pose_at),
+                                   np.random.default_rng(_seed(seed, "view_v")))
+        self.link_impairment = LinkImpairment(self.stub.links[0].link, np.random.default_rng(_seed(seed, "link")))
+        self.link_impairment.wrap_rx()
+        self.loop.add(self.link_impairment)
         self.lidar_h = ScipDevice(
             sc.devices.lidar_h.model,
             self.clock,
             link=link_dir / "ttyACM0",
-            source=ScannerView(sc.world, a.lidar_h, self.vehicle.pose_at),
+            source=self.view_h,
             seed=_seed(seed, "lidar_h"),
             on_scan_written=self._on_scan_h,
             instant=self.lockstep,
@@ -127,7 +136,7 @@ class Rig:
             sc.devices.lidar_v.model,
             self.clock,
             link=link_dir / "ttyACM1",
-            source=ScannerView(sc.world, a.lidar_v, self.vehicle.pose_at),
+            source=self.view_v,
             seed=_seed(seed, "lidar_v"),
             on_scan_written=self._on_scan_v,
             instant=self.lockstep,

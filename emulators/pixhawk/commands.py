@@ -57,6 +57,11 @@ def _set_mode(stub: PixhawkStub, lk: LinkState, a: list[float], now: float) -> R
         sub = 0
     if (main, sub) not in modes.SUPPORTED:
         return M.MAV_RESULT_UNSUPPORTED, None
+    if main == modes.OFFBOARD and now < stub.reject_offboard_until:
+        # A fault hook: an autopilot that will not go offboard (its own checks fail).
+        stub.statustext(M.MAV_SEVERITY_CRITICAL, "Switching to Offboard is currently not "
+                        "available", now)
+        return M.MAV_RESULT_TEMPORARILY_REJECTED, None
     if main == modes.OFFBOARD and not stub.offboard_signal_fresh(now):
         stub.statustext(M.MAV_SEVERITY_CRITICAL, "Switching to Offboard is currently not "
                         "available", now)

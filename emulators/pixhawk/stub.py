@@ -26,6 +26,7 @@ the links and the stub to an EventLoop (in that order, so each step's physics ru
 
 from __future__ import annotations
 
+import math
 import os
 from collections import Counter
 from collections.abc import Callable
@@ -144,6 +145,10 @@ class PixhawkStub:
         self._next_heartbeat = start_time
         self.vehicle.pre_step = self._control_step
         self.closed = False
+        # Fault hooks for the harness: a constant error in the roll and pitch the companion sees
+        # (a miscalibrated IMU, radians), and a time until which OFFBOARD requests are refused.
+        self.attitude_bias = (0.0, 0.0)
+        self.reject_offboard_until = -math.inf
         if position_source == "truth":
             self.set_home()
 
@@ -349,6 +354,7 @@ class PixhawkStub:
     def reported_attitude(self, now: float) -> tuple[float, float, float, list[float]]:
         s = self.vehicle.state
         roll, pitch, _ = attitude_flu_to_frd(s.roll, s.pitch, s.yaw)
+        roll, pitch = roll + self.attitude_bias[0], pitch + self.attitude_bias[1]
         rates = rates_flu_to_frd(s.rates)
         return self.failures.corrupt_attitude(roll, pitch, self.estimated_yaw(),
                                               [float(r) for r in rates])
