@@ -23,7 +23,7 @@ def _run(args: argparse.Namespace) -> int:
     opts = RunOptions(
         nav=args.nav, mode=args.mode, speed=args.speed, seed=args.seed,
         out=Path(args.out) if args.out else None, quiet=args.quiet, gcs=args.gcs,
-        golden=not args.no_golden,
+        golden=not args.no_golden, faketime=args.faketime,
     )
     result = run_scenario(scenario, opts)
     print(result.summary())
@@ -81,6 +81,8 @@ def parser() -> argparse.ArgumentParser:
     r.add_argument("--out", help="output directory (default: runs/<scenario>-<seed>)")
     r.add_argument("--gcs", help="also serve a ground station, e.g. udpout:127.0.0.1:14550")
     r.add_argument("--no-golden", action="store_true", help="skip the golden comparison")
+    r.add_argument("--faketime", action="store_true",
+                   help="run the navigator under libfaketime at the loop's speed (a navigator that reads the wall clock)")
     r.add_argument("--quiet", action="store_true", help="no progress line (the default under CI)")
     r.set_defaults(fn=_run)
 

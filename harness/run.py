@@ -58,6 +58,9 @@ class RunOptions:
     golden: bool = True
     stall_timeout_s: float | None = None
     golden_root: Path = goldens.GOLDEN_ROOT
+    # Run the navigator under libfaketime at the loop's speed (for navigators that time
+    # themselves from the wall clock; realtime or accelerated modes only).
+    faketime: bool = False
     # Benchmarks only: called with the rig once it is built (to attach wall-clock probes).
     probe: Callable[[Rig], None] | None = None
 
@@ -91,6 +94,17 @@ class RunResult:
             out += ["    " + x for x in self.nav_stderr_tail.splitlines()]
         out += [f"  {k}: {v}" for k, v in self.files.items()]
         return "\n".join(out)
+
+
+def faketime_argv(mode: str, speed: float) -> list[str]:
+    """The prefix that runs a navigator's wall clock at the loop's rate (Debian's faketime)."""
+    if mode == "lockstep":
+        raise NavigatorError("--faketime suits realtime and accelerated runs, not lockstep "
+                             "(lockstep's simulated time does not run at any fixed rate)")
+    exe = shutil.which("faketime")
+    if exe is None:
+        raise NavigatorError("faketime not found: install Debian's faketime package")
+    return [exe, "-f", f"+0 x{speed if mode == 'accelerated' else 1.0:g}"]
 
 
 def find_scenario(name_or_path: str | Path) -> Scenario:
@@ -177,7 +191,10 @@ def run_scenario(sc: Scenario, opts: RunOptions) -> RunResult:
             DEFAULT_NAV + " --localize-only" if sc.estimate_only else DEFAULT_NAV
         )
         env = {f"HIL_{k.upper()}": v for k, v in values.items()}
-        nav = NavProcess(expand(template, values), env, workdir)
+        argv = expand(template, values)
+        if opts.faketime:
+            argv = faketime_argv(mode, speed) + argv
+        nav = NavProcess(argv, env, workdir)
         recorder.add_metadata("navigator", {"template": template, "alpha": values["alpha"], "rate": values["rate"],
                                             "mission": mission_file.read_text()})
         recorder.log(0.0, "harness", f"navigator: {nav.command_line}")
