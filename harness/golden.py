@@ -88,5 +88,5 @@ def update(run_dir: Path, gold: Path, why: str, versions: dict) -> None:
     (gold / "versions.json").write_text(json.dumps(versions, indent=2, sort_keys=True) + "\n")
     stamp = dt.datetime.now(dt.UTC).strftime("%Y-%m-%d %H:%M UTC")
     with open(gold / "HISTORY.md", "a") as f:
-        f.write(f"- {stamp}: {why.strip()} (orthonav {versions.get('orthonav', '?')}, "
+        f.write(f"- {stamp}: {why.strip()} ({versions.get('orthonav', 'orthonav ?')}, "
                 f"commit {versions.get('commit', '?')})\n")
