@@ -46,6 +46,9 @@ def test_ctrl_c_mid_run_still_finalizes_the_recording(tmp_path):
         "import sys, time, serial\n"
         "s = serial.Serial(sys.argv[1], 115200, timeout=0.1)\n"
         "s.write(b'MD0000108001000\\n')\n"
+        "got = b''\n"
+        "while b'00P' not in got:  # acknowledged: the harness has the command (and recorded it)\n"
+        "    got += s.read(64)\n"
         "open(sys.argv[2], 'w').write('ok')\n"
         "while True:\n"
         "    s.read(4096)\n"
@@ -62,11 +65,11 @@ def test_ctrl_c_mid_run_still_finalizes_the_recording(tmp_path):
             assert time.monotonic() < deadline, "navigator never started"
             time.sleep(0.05)
         p.send_signal(signal.SIGINT)
-        _, err = p.communicate(timeout=60)
+        out_text, err = p.communicate(timeout=60)
     finally:
         if p.poll() is None:
             p.kill()
-    assert p.returncode == 130, err
+    assert p.returncode == 130, out_text + err
     with open(out / "run.mcap", "rb") as f:
         reader = make_reader(f)
         summary = reader.get_summary()
