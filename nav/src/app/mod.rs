@@ -16,4 +16,5 @@ pub mod cost;
 pub mod lidar;
 pub mod port;
 pub mod run;
+pub mod stop;
 pub mod timeline;

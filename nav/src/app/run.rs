@@ -106,7 +106,14 @@ pub fn run(setup: Setup) -> i32 {
     let mut frames: u64 = 0;
     let mut cost = super::cost::FrameCost::new();
 
+    super::stop::install();
     loop {
+        if super::stop::requested() {
+            // Ended from outside (SIGTERM or SIGINT): say what the flight cost, then go.
+            note!("orthonav: {}", cost.summary());
+            note!("orthonav: stopped by a signal after {frames} frames");
+            return 0;
+        }
         let now = Instant::now();
         lidar_h.tick(now, autopilot.boot_time_s);
         lidar_v.tick(now, autopilot.boot_time_s);
