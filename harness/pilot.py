@@ -104,6 +104,8 @@ class Pilot:
         self.done = False
         self._control = stub.vehicle.pre_step  # the stub's outer loop
         stub.vehicle.pre_step = self._pre_step
+        self._yaw_rate = 0.0
+        stub.vehicle.on_step = self._after_step
 
     def _reference(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, float, bool]:
         for leg in self.legs:
@@ -121,6 +123,11 @@ class Pilot:
         t_rel = t - (self.legs[0].t0 + self.legs[0].duration)
         return math.radians(spin.rate_deg_s(t_rel)) if t_rel >= 0 else 0.0
 
+    def _after_step(self, state: object) -> None:
+        # The gyro sees the scripted turn (the plant's own yaw loop sat still during it).
+        if self.sc.spin is not None:
+            state.rates[2] = self._yaw_rate  # type: ignore[attr-defined]
+
     def _pre_step(self, t: float) -> None:
         stub, v = self.stub, self.stub.vehicle
         if t >= self.start_s and not self.done:
@@ -128,7 +135,8 @@ class Pilot:
             if self.sc.spin is not None:
                 # Kinematic: beyond any airframe's yaw-rate limit on purpose. The heading is the
                 # vehicle's own, so a `force_yaw` fault (a jump between two frames) stays put.
-                yaw = v.state.yaw + self.spin_yaw_rate(t) * v.p.dt
+                self._yaw_rate = self.spin_yaw_rate(t)
+                yaw = v.state.yaw + self._yaw_rate * v.p.dt
                 v.force_yaw(yaw)
             if not stub.armed:
                 stub.set_mode(modes.OFFBOARD, 0, t, "estimate-only pilot")
