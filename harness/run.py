@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from harness import golden as goldens
+from harness.cli import UsageError
 from harness.faults import validate as validate_fault
 from harness.frames import mission_to_map_toml
 from harness.judge import Evidence, Line, Verdict, judge
@@ -99,11 +100,11 @@ class RunResult:
 def faketime_argv(mode: str, speed: float) -> list[str]:
     """The prefix that runs a navigator's wall clock at the loop's rate (Debian's faketime)."""
     if mode == "lockstep":
-        raise NavigatorError("--faketime suits realtime and accelerated runs, not lockstep "
-                             "(lockstep's simulated time does not run at any fixed rate)")
+        raise UsageError("--faketime suits realtime and accelerated runs, not lockstep "
+                         "(lockstep's simulated time does not run at any fixed rate)")
     exe = shutil.which("faketime")
     if exe is None:
-        raise NavigatorError("faketime not found: install Debian's faketime package")
+        raise UsageError("--faketime: faketime not found: install Debian's faketime package")
     return [exe, "-f", f"+0 x{speed if mode == 'accelerated' else 1.0:g}"]
 
 
@@ -153,6 +154,7 @@ def run_scenario(sc: Scenario, opts: RunOptions) -> RunResult:
     quiet = opts.quiet or os.environ.get("CI") == "true"
     for i, entry in enumerate(sc.faults):
         validate_fault(entry, f"{sc.path}: faults[{i}]")  # a bad fault is a usage error, before anything starts
+    wrapper = faketime_argv(mode, speed) if opts.faketime else []
     out = opts.out or REPO / "runs" / f"{sc.name}-{seed}"
     out.mkdir(parents=True, exist_ok=True)
     workdir = out / "nav"
@@ -191,15 +193,15 @@ def run_scenario(sc: Scenario, opts: RunOptions) -> RunResult:
             DEFAULT_NAV + " --localize-only" if sc.estimate_only else DEFAULT_NAV
         )
         env = {f"HIL_{k.upper()}": v for k, v in values.items()}
-        argv = expand(template, values)
-        if opts.faketime:
-            argv = faketime_argv(mode, speed) + argv
+        argv = wrapper + expand(template, values)
         nav = NavProcess(argv, env, workdir)
         recorder.add_metadata("navigator", {"template": template, "alpha": values["alpha"], "rate": values["rate"],
                                             "mission": mission_file.read_text()})
         recorder.log(0.0, "harness", f"navigator: {nav.command_line}")
         nav.start()
         end_reason = _drive(sc, rig, nav, quiet)
+        if not quiet and mode != "lockstep":
+            print(file=sys.stderr)  # end the progress line
     except KeyboardInterrupt:
         interrupted = True
         end_reason = "interrupted"

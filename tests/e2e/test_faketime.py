@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from harness.process import NavigatorError
+from harness.cli import UsageError
 from harness.run import RunOptions, find_scenario, run_scenario
 
 HOP = Path(__file__).parent / "data" / "hop.toml"
@@ -35,7 +35,7 @@ def test_navigator_clock_runs_at_the_loop_speed(tmp_path):
 
 
 def test_faketime_is_refused_in_lockstep(tmp_path):
-    with pytest.raises(NavigatorError, match="not lockstep"):
+    with pytest.raises(UsageError, match="not lockstep"):
         from harness.run import faketime_argv
 
         faketime_argv("lockstep", 1.0)
