@@ -282,8 +282,15 @@ fn run_once(tag: &str, frames: usize) -> (Vec<u8>, String) {
     (out, traj)
 }
 
+/// The two tests each spawn navigators on ptys of this one process. A child spawned by one test
+/// inherits the pty descriptors the other has open at that moment (they are not close-on-exec),
+/// which keeps the other's devices from hanging up and breaks its handshake: run them one at a
+/// time.
+static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
 #[test]
 fn same_bytes_in_give_same_bytes_out() {
+    let _serial = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let frames = 120;
     let (out_a, traj_a) = run_once("a", frames);
     let (out_b, traj_b) = run_once("b", frames);
@@ -541,6 +548,7 @@ fn fly_once(tag: &str) -> Flown {
 
 #[test]
 fn a_mission_flies_lands_disarms_and_replays_identically() {
+    let _serial = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let a = fly_once("a");
     let b = fly_once("b");
     assert_eq!(a.status, Some(0));
