@@ -155,7 +155,8 @@ def run_scenario(sc: Scenario, opts: RunOptions) -> RunResult:
     for i, entry in enumerate(sc.faults):
         validate_fault(entry, f"{sc.path}: faults[{i}]")  # a bad fault is a usage error, before anything starts
     wrapper = faketime_argv(mode, speed) if opts.faketime else []
-    out = opts.out or REPO / "runs" / f"{sc.name}-{seed}"
+    # Absolute: the navigator runs in its work directory and is handed paths inside `out`.
+    out = (opts.out or REPO / "runs" / f"{sc.name}-{seed}").resolve()
     out.mkdir(parents=True, exist_ok=True)
     workdir = out / "nav"
     workdir.mkdir(exist_ok=True)

@@ -120,3 +120,14 @@ def test_pytest_plugin_fixture(tmp_path):
                        capture_output=True, text=True, timeout=600, cwd=tmp_path)
     assert r.returncode == 0, r.stdout + r.stderr
     assert "1 passed" in r.stdout
+
+
+def test_relative_output_directory_from_the_command_line(tmp_path):
+    import subprocess
+    import sys
+
+    # `make demo` passes a relative --out; the navigator runs in its own work directory.
+    r = subprocess.run([sys.executable, "-m", "harness.cli", "run", str(HOP), "--out", "rel", "--no-golden"],
+                       capture_output=True, text=True, timeout=600, cwd=tmp_path)
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert (tmp_path / "rel" / "report.md").exists()
