@@ -115,6 +115,15 @@ def scenario_map_frame(scenario: Scenario) -> MapFrame:
                                scenario.navigator.alpha_deg)
 
 
+def mission_path_map(scenario: Scenario) -> np.ndarray:
+    """The mission as the judge follows it, in the map frame: the start on the floor, the
+    take-off point above it, then each waypoint; shape (M, 3)."""
+    frame = scenario_map_frame(scenario)
+    m = scenario.mission
+    wps = [frame.world_to_map(np.array([w.x, w.y, w.z])) for w in m.waypoints]
+    return np.vstack([[0.0, 0.0, 0.0], [0.0, 0.0, m.takeoff_height_m], *wps])
+
+
 def mission_to_map_toml(scenario: Scenario) -> str:
     """The CONTRACT.md mission file for `scenario`, waypoints converted into the map frame."""
     frame = scenario_map_frame(scenario)

@@ -11,7 +11,7 @@ import numpy as np
 from foxglove_schemas_protobuf.PoseInFrame_pb2 import PoseInFrame
 from mcap.reader import make_reader
 
-from harness.frames import scenario_map_frame
+from harness.frames import mission_path_map, scenario_map_frame
 from harness.judge import Evidence, judge
 from harness.plots import write_run_png
 from harness.report import table, write_junit, write_markdown, write_metrics
@@ -49,9 +49,7 @@ def rebuild_report(recording: Path, out: Path | None) -> int:
         return tr
 
     truth, est = to_map(rows["/truth/pose"]), to_map(rows["/estimate/pose"])
-    m = sc.mission
-    path = np.vstack([[0, 0, 0], [0, 0, m.takeoff_height_m],
-                      *[frame.world_to_map(np.array([w.x, w.y, w.z])) for w in m.waypoints]])
+    path = mission_path_map(sc)
     recorded = (verdict_doc or {}).get("metrics", {})
     ev = Evidence(truth, est, path, math.radians(sc.navigator.alpha_deg),
                   landed=bool(recorded.get("landed", False)), disarmed=bool(recorded.get("disarmed", False)),

@@ -19,7 +19,7 @@ from emulators.pixhawk.stub import PixhawkStub
 from emulators.pixhawk.vehicle import AirframeParams, Vehicle
 from emulators.scip.device import ScipDevice
 from harness.faults import FaultSchedule
-from harness.frames import scenario_map_frame
+from harness.frames import mission_path_map, scenario_map_frame
 from harness.impair import ImpairedView, LinkImpairment
 from harness.judge import Evidence
 from harness.pilot import Pilot
@@ -326,19 +326,12 @@ class Rig:
     def scan_points(self) -> np.ndarray:
         return np.vstack(self._map_points) if self._map_points else np.zeros((0, 2))
 
-    def mission_path(self) -> np.ndarray:
-        m = self.sc.mission
-        start = np.array([0.0, 0.0, 0.0])
-        up = np.array([0.0, 0.0, m.takeoff_height_m])
-        wps = [self.frame.world_to_map(np.array([w.x, w.y, w.z])) for w in m.waypoints]
-        return np.vstack([start, up, *wps])
-
     def evidence(self) -> Evidence:
         dropped = {"lidar_h": self.lidar_h.port.dropped_bytes, "lidar_v": self.lidar_v.port.dropped_bytes}
         return Evidence(
             truth=Trajectory.from_rows(sorted(dict((r[0], r) for r in self.truth_rows).values())),
             estimate=Trajectory.from_rows(self.est_rows),
-            mission_path=self.mission_path(),
+            mission_path=mission_path_map(self.sc),
             alpha_rad=self.alpha,
             flight_start=self.flight_start,
             landed=bool(self.vehicle.state.landed and self.flight_start is not None),
