@@ -16,7 +16,8 @@ Use from the harness::
 """
 
 from emulators.pixhawk.links import LinkError, SerialLink, UdpLink, make_link
-from emulators.pixhawk.stub import Counters, PixhawkStub
+from emulators.pixhawk.linkstate import Counters
+from emulators.pixhawk.stub import PixhawkStub
 from emulators.pixhawk.vehicle import AirframeParams, Command, Vehicle, VehicleState
 
 __all__ = [

@@ -9,12 +9,12 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import signal
 import sys
 
 from emulators.loop import EventLoop
 from emulators.pixhawk.stub import PixhawkStub
 from emulators.pixhawk.vehicle import Vehicle
+from emulators.serve import serve
 
 
 def _start(text: str) -> tuple[float, float, float, float]:
@@ -58,23 +58,14 @@ def main(argv: list[str] | None = None) -> int:
     except (ValueError, KeyError, OSError) as e:
         print(f"pixhawk stub: {e}", file=sys.stderr)
         return 2
-    stop = False
-
-    def _stop(signum: int, frame: object) -> None:
-        nonlocal stop
-        stop = True
-
-    signal.signal(signal.SIGTERM, _stop)
-    signal.signal(signal.SIGINT, _stop)
     loop = EventLoop(mode="realtime")
     stub.attach(loop)
-    print(json.dumps({"pixhawk": stub.describe(), "position_source": args.position_source}),
-          flush=True)
-    try:
-        loop.run(stop=lambda: stop)
-    finally:
-        stub.close()
-        loop.close()
+
+    def ready() -> None:
+        print(json.dumps({"pixhawk": stub.describe(), "position_source": args.position_source}),
+              flush=True)
+
+    serve(loop, [stub.close, loop.close], ready=ready)
     return 0
 
 

@@ -8,21 +8,19 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from typing import TYPE_CHECKING
 
 from pymavlink.dialects.v20 import common as mavlink
 
 from emulators.pixhawk import failures, modes, streams
-
-if TYPE_CHECKING:
-    from emulators.pixhawk.stub import LinkState, PixhawkStub
+from emulators.pixhawk.context import Autopilot
+from emulators.pixhawk.linkstate import LinkState
 
 M = mavlink
 FORCE_MAGIC = 21196  # param2 of ARM_DISARM that skips the checks (PX4, MAVLink spec)
 Result = tuple[int, Callable[[], None] | None]
 
 
-def handle(stub: PixhawkStub, lk: LinkState, cmd: int, a: list[float], now: float) -> Result:
+def handle(stub: Autopilot, lk: LinkState, cmd: int, a: list[float], now: float) -> Result:
     fn = _COMMANDS.get(cmd)
     if fn is None:
         return M.MAV_RESULT_UNSUPPORTED, None
@@ -32,7 +30,7 @@ def handle(stub: PixhawkStub, lk: LinkState, cmd: int, a: list[float], now: floa
         return M.MAV_RESULT_DENIED, None  # a NaN or infinite where a number is needed
 
 
-def _arm_disarm(stub: PixhawkStub, lk: LinkState, a: list[float], now: float) -> Result:
+def _arm_disarm(stub: Autopilot, lk: LinkState, a: list[float], now: float) -> Result:
     force = int(a[1]) == FORCE_MAGIC if math.isfinite(a[1]) else False
     if a[0] >= 0.5:
         blocker = stub.arming_blocker(now)
@@ -48,7 +46,7 @@ def _arm_disarm(stub: PixhawkStub, lk: LinkState, a: list[float], now: float) ->
     return M.MAV_RESULT_ACCEPTED, None
 
 
-def _set_mode(stub: PixhawkStub, lk: LinkState, a: list[float], now: float) -> Result:
+def _set_mode(stub: Autopilot, lk: LinkState, a: list[float], now: float) -> Result:
     base = int(a[0])
     if not base & M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
         return M.MAV_RESULT_UNSUPPORTED, None
@@ -74,7 +72,7 @@ def _set_mode(stub: PixhawkStub, lk: LinkState, a: list[float], now: float) -> R
     return M.MAV_RESULT_ACCEPTED, None
 
 
-def _takeoff(stub: PixhawkStub, lk: LinkState, a: list[float], now: float) -> Result:
+def _takeoff(stub: Autopilot, lk: LinkState, a: list[float], now: float) -> Result:
     if not stub.estimator.position_valid(now):
         return M.MAV_RESULT_TEMPORARILY_REJECTED, None
     if not stub.armed:
@@ -83,12 +81,12 @@ def _takeoff(stub: PixhawkStub, lk: LinkState, a: list[float], now: float) -> Re
     return M.MAV_RESULT_ACCEPTED, None
 
 
-def _land(stub: PixhawkStub, lk: LinkState, a: list[float], now: float) -> Result:
+def _land(stub: Autopilot, lk: LinkState, a: list[float], now: float) -> Result:
     stub.set_mode(modes.AUTO, modes.AUTO_LAND, now, "command")
     return M.MAV_RESULT_ACCEPTED, None
 
 
-def _set_message_interval(stub: PixhawkStub, lk: LinkState, a: list[float], now: float) -> Result:
+def _set_message_interval(stub: Autopilot, lk: LinkState, a: list[float], now: float) -> Result:
     msg_id, us = int(a[0]), a[1]
     if msg_id not in streams.BUILDERS or msg_id == M.MAVLINK_MSG_ID_AUTOPILOT_VERSION:
         return M.MAV_RESULT_UNSUPPORTED, None
@@ -105,7 +103,7 @@ def _set_message_interval(stub: PixhawkStub, lk: LinkState, a: list[float], now:
     return M.MAV_RESULT_ACCEPTED, None
 
 
-def _get_message_interval(stub: PixhawkStub, lk: LinkState, a: list[float], now: float) -> Result:
+def _get_message_interval(stub: Autopilot, lk: LinkState, a: list[float], now: float) -> Result:
     msg_id = int(a[0])
     interval = lk.intervals.get(msg_id)
     us = -1 if interval is None else int(round(interval * 1e6))
@@ -115,7 +113,7 @@ def _get_message_interval(stub: PixhawkStub, lk: LinkState, a: list[float], now:
         lk, lk.mav.message_interval_encode(msg_id, us), now)
 
 
-def _request_message(stub: PixhawkStub, lk: LinkState, a: list[float], now: float) -> Result:
+def _request_message(stub: Autopilot, lk: LinkState, a: list[float], now: float) -> Result:
     msg_id = int(a[0])
     if msg_id == M.MAVLINK_MSG_ID_PARAM_VALUE:
         index = int(a[1])
@@ -131,23 +129,23 @@ def _request_message(stub: PixhawkStub, lk: LinkState, a: list[float], now: floa
     return M.MAV_RESULT_ACCEPTED, lambda: stub.send(lk, msg, now)
 
 
-def _request_capabilities(stub: PixhawkStub, lk: LinkState, a: list[float], now: float) -> Result:
+def _request_capabilities(stub: Autopilot, lk: LinkState, a: list[float], now: float) -> Result:
     return M.MAV_RESULT_ACCEPTED, lambda: stub.send_message(
         lk, M.MAVLINK_MSG_ID_AUTOPILOT_VERSION, now)
 
 
-def _inject_failure(stub: PixhawkStub, lk: LinkState, a: list[float], now: float) -> Result:
+def _inject_failure(stub: Autopilot, lk: LinkState, a: list[float], now: float) -> Result:
     return failures.inject(stub, int(a[0]), int(a[1]), int(a[2]), now), None
 
 
-def _set_home(stub: PixhawkStub, lk: LinkState, a: list[float], now: float) -> Result:
+def _set_home(stub: Autopilot, lk: LinkState, a: list[float], now: float) -> Result:
     if a[0] >= 0.5 and stub.estimator.position_valid(now):
         stub.set_home()
         return M.MAV_RESULT_ACCEPTED, None
     return M.MAV_RESULT_UNSUPPORTED, None  # no global frame indoors
 
 
-_COMMANDS: dict[int, Callable[[PixhawkStub, LinkState, list[float], float], Result]] = {
+_COMMANDS: dict[int, Callable[[Autopilot, LinkState, list[float], float], Result]] = {
     M.MAV_CMD_COMPONENT_ARM_DISARM: _arm_disarm,
     M.MAV_CMD_DO_SET_MODE: _set_mode,
     M.MAV_CMD_NAV_TAKEOFF: _takeoff,

@@ -14,13 +14,14 @@ Anything else is UNSUPPORTED, as PX4 answers for failures it cannot simulate.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import Protocol
 
 import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 
-if TYPE_CHECKING:
-    from emulators.pixhawk.stub import PixhawkStub
+from emulators.pixhawk.estimator import VisionEstimator
+from emulators.pixhawk.params import ParamTable
+from emulators.pixhawk.vehicle import Vehicle
 
 M = mavlink
 UNIT_NAMES = {
@@ -92,7 +93,19 @@ class FailureState:
         return acc, gyro
 
 
-def inject(stub: PixhawkStub, unit_id: int, type_id: int, instance: int, now: float) -> int:
+class FailureHost(Protocol):
+    """What `inject` changes: the autopilot's failure state and the parts a failure reaches."""
+
+    params: ParamTable
+    failures: FailureState
+    estimator: VisionEstimator
+    vehicle: Vehicle
+    events: list[tuple[float, str]]  # mode/arming/failsafe history for the harness
+
+    def statustext(self, severity: int, text: str, now: float) -> None: ...
+
+
+def inject(stub: FailureHost, unit_id: int, type_id: int, instance: int, now: float) -> int:
     """Apply one MAV_CMD_INJECT_FAILURE; returns the MAV_RESULT."""
     if int(stub.params["SYS_FAILURE_EN"]) != 1:
         stub.statustext(M.MAV_SEVERITY_WARNING, "Failure injection disabled (SYS_FAILURE_EN)", now)

@@ -13,25 +13,21 @@ estimate's NED frame, is rotated into the true frame and converted to ENU here (
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
 import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 
 from emulators.pixhawk import modes
+from emulators.pixhawk.context import Autopilot
 from emulators.pixhawk.control import Setpoint
 from emulators.pixhawk.frames import ned_to_enu, yaw_ned_to_enu
 from emulators.pixhawk.vehicle import Command
-
-if TYPE_CHECKING:
-    from emulators.pixhawk.stub import PixhawkStub
 
 M = mavlink
 TAKEOFF_DONE_M = 0.1  # takeoff completes this close to its target height (then AUTO.LOITER)
 OBL_ACT_LAND = 4  # COM_OBL_RC_ACT value for "land"; every other value holds (no RC to fall to)
 
 
-def control_step(stub: PixhawkStub, t: float) -> None:
+def control_step(stub: Autopilot, t: float) -> None:
     p_true, yaw_true = stub.true_ned()
     stub.estimator.poll(t, p_true, yaw_true)
     failsafes(stub, t)
@@ -55,7 +51,7 @@ def control_step(stub: PixhawkStub, t: float) -> None:
     )
 
 
-def active_setpoint(stub: PixhawkStub, t: float) -> Setpoint:
+def active_setpoint(stub: Autopilot, t: float) -> Setpoint:
     mode = (stub.main_mode, stub.sub_mode)
     pos_ok = stub.estimator.position_valid(t)
     hold = stub.hold_target or Setpoint.hold(stub.estimated_position()[0], stub.estimated_yaw())
@@ -81,7 +77,7 @@ def active_setpoint(stub: PixhawkStub, t: float) -> Setpoint:
     return hold  # AUTO.LOITER, POSCTL (no sticks: hold), OFFBOARD before any setpoint
 
 
-def failsafes(stub: PixhawkStub, t: float) -> None:
+def failsafes(stub: Autopilot, t: float) -> None:
     s = stub.vehicle.state
     mode = (stub.main_mode, stub.sub_mode)
     if stub.armed and not s.landed:

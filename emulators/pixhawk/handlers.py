@@ -6,18 +6,16 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from typing import TYPE_CHECKING
 
 import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 
+from emulators.pixhawk.context import Autopilot
 from emulators.pixhawk.control import Setpoint
 from emulators.pixhawk.estimator import VisionSample
 from emulators.pixhawk.frames import quat_to_yaw
+from emulators.pixhawk.linkstate import LinkState
 from emulators.pixhawk.params import decode_value
-
-if TYPE_CHECKING:
-    from emulators.pixhawk.stub import LinkState, PixhawkStub
 
 M = mavlink
 Message = mavlink.MAVLink_message
@@ -26,7 +24,7 @@ Message = mavlink.MAVLink_message
 ODOMETRY_FRAMES = (M.MAV_FRAME_LOCAL_NED, 14, 16, 18, M.MAV_FRAME_LOCAL_FRD)
 
 
-def on_setpoint(stub: PixhawkStub, lk: LinkState, m: Message, now: float) -> None:
+def on_setpoint(stub: Autopilot, lk: LinkState, m: Message, now: float) -> None:
     if not stub.targets_us(m) or m.coordinate_frame != M.MAV_FRAME_LOCAL_NED:
         return  # PX4 ignores the frames it does not support for offboard
     stub.setpoint = Setpoint.from_local_ned(m)
@@ -34,7 +32,7 @@ def on_setpoint(stub: PixhawkStub, lk: LinkState, m: Message, now: float) -> Non
     stub.counters.setpoints += 1
 
 
-def on_vision(stub: PixhawkStub, lk: LinkState, m: Message, now: float) -> None:
+def on_vision(stub: Autopilot, lk: LinkState, m: Message, now: float) -> None:
     mtype = m.get_type()
     if mtype == "VISION_POSITION_ESTIMATE":
         pos, yaw, reset = np.array([m.x, m.y, m.z]), float(m.yaw), int(m.reset_counter)
@@ -53,7 +51,7 @@ def on_vision(stub: PixhawkStub, lk: LinkState, m: Message, now: float) -> None:
         stub.set_home()
 
 
-def on_param(stub: PixhawkStub, lk: LinkState, m: Message, now: float) -> None:
+def on_param(stub: Autopilot, lk: LinkState, m: Message, now: float) -> None:
     if not stub.targets_us(m):
         return
     mtype = m.get_type()
@@ -80,18 +78,18 @@ def on_param(stub: PixhawkStub, lk: LinkState, m: Message, now: float) -> None:
         stub.send_param(other, index, now)
 
 
-def on_timesync(stub: PixhawkStub, lk: LinkState, m: Message, now: float) -> None:
+def on_timesync(stub: Autopilot, lk: LinkState, m: Message, now: float) -> None:
     if m.tc1 == 0:  # a request: answer with our clock, echo theirs
         stub.send(lk, lk.mav.timesync_encode(int((now - stub.t_boot) * 1e9), m.ts1), now)
 
 
-def on_ping(stub: PixhawkStub, lk: LinkState, m: Message, now: float) -> None:
+def on_ping(stub: Autopilot, lk: LinkState, m: Message, now: float) -> None:
     if m.target_system == 0 and m.target_component == 0:  # a request, not a reply
         stub.send(lk, lk.mav.ping_encode(m.time_usec, m.seq, m.get_srcSystem(),
                                          m.get_srcComponent()), now)
 
 
-HANDLERS: dict[str, Callable[[PixhawkStub, LinkState, Message, float], None]] = {
+HANDLERS: dict[str, Callable[[Autopilot, LinkState, Message, float], None]] = {
     "SET_POSITION_TARGET_LOCAL_NED": on_setpoint,
     "VISION_POSITION_ESTIMATE": on_vision,
     "ATT_POS_MOCAP": on_vision,

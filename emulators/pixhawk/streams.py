@@ -8,15 +8,14 @@ per link by SET_MESSAGE_INTERVAL, and any builder answers REQUEST_MESSAGE.
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import TYPE_CHECKING
 
 import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 
+from emulators.pixhawk.context import Autopilot
 from emulators.pixhawk.frames import euler_to_quat
-
-if TYPE_CHECKING:
-    from emulators.pixhawk.stub import LinkState, PixhawkStub
+from emulators.pixhawk.linkstate import LinkState
+from emulators.pixhawk.vehicle import G
 
 M = mavlink
 COMPANION_RATES_HZ: dict[int, float] = {
@@ -53,28 +52,28 @@ PREARM = M.MAV_SYS_STATUS_PREARM_CHECK
 PX4_CAPABILITIES = 0xE4EF
 PX4_VERSION = (1 << 24) | (14 << 16) | (0 << 8) | M.FIRMWARE_VERSION_TYPE_OFFICIAL
 
-Builder = Callable[["PixhawkStub", "LinkState", float], "mavlink.MAVLink_message | None"]
+Builder = Callable[[Autopilot, LinkState, float], mavlink.MAVLink_message | None]
 
 
-def attitude(stub: PixhawkStub, lk: LinkState, now: float) -> mavlink.MAVLink_message:
+def attitude(stub: Autopilot, lk: LinkState, now: float) -> mavlink.MAVLink_message:
     roll, pitch, yaw, rates = stub.reported_attitude(now)
     return lk.mav.attitude_encode(stub.boot_ms(now), roll, pitch, yaw, *rates)
 
 
-def attitude_quaternion(stub: PixhawkStub, lk: LinkState, now: float) -> mavlink.MAVLink_message:
+def attitude_quaternion(stub: Autopilot, lk: LinkState, now: float) -> mavlink.MAVLink_message:
     roll, pitch, yaw, rates = stub.reported_attitude(now)
     return lk.mav.attitude_quaternion_encode(stub.boot_ms(now), *euler_to_quat(roll, pitch, yaw),
                                              *rates, [0.0, 0.0, 0.0, 0.0])
 
 
-def local_position_ned(stub: PixhawkStub, lk: LinkState, now: float) -> mavlink.MAVLink_message | None:
+def local_position_ned(stub: Autopilot, lk: LinkState, now: float) -> mavlink.MAVLink_message | None:
     if not stub.estimator.position_valid(now):
         return None  # EKF2 publishes no valid local position: PX4 stops the stream's content
     p, v = stub.estimated_position()
     return lk.mav.local_position_ned_encode(stub.boot_ms(now), *p, *v)
 
 
-def sys_status(stub: PixhawkStub, lk: LinkState, now: float) -> mavlink.MAVLink_message:
+def sys_status(stub: Autopilot, lk: LinkState, now: float) -> mavlink.MAVLink_message:
     present = GYRO | ACCEL | MAG | BARO | MOTORS | AHRS | PREARM
     if stub.params["EKF2_EV_CTRL"] & 3:
         present |= VISION
@@ -92,17 +91,17 @@ def sys_status(stub: PixhawkStub, lk: LinkState, now: float) -> mavlink.MAVLink_
                                     stub.counters.bad_frames & 0xFFFF, 0, 0, 0, 0)
 
 
-def extended_sys_state(stub: PixhawkStub, lk: LinkState, now: float) -> mavlink.MAVLink_message:
+def extended_sys_state(stub: Autopilot, lk: LinkState, now: float) -> mavlink.MAVLink_message:
     return lk.mav.extended_sys_state_encode(M.MAV_VTOL_STATE_UNDEFINED, stub.landed_state())
 
 
-def highres_imu(stub: PixhawkStub, lk: LinkState, now: float) -> mavlink.MAVLink_message:
+def highres_imu(stub: Autopilot, lk: LinkState, now: float) -> mavlink.MAVLink_message:
     acc, gyro = stub.reported_imu(now)
     return lk.mav.highres_imu_encode(int(now * 1e6), *acc, *gyro, 0.21, 0.0, 0.42, 1013.25, 0.0,
                                      0.0, 25.0, 0x1FFF)
 
 
-def home_position(stub: PixhawkStub, lk: LinkState, now: float) -> mavlink.MAVLink_message | None:
+def home_position(stub: Autopilot, lk: LinkState, now: float) -> mavlink.MAVLink_message | None:
     if stub.home is None:
         return None
     x, y, z = stub.home[:3]
@@ -111,17 +110,17 @@ def home_position(stub: PixhawkStub, lk: LinkState, now: float) -> mavlink.MAVLi
                                        0.0, 0.0, 0.0, int(now * 1e6))
 
 
-def system_time(stub: PixhawkStub, lk: LinkState, now: float) -> mavlink.MAVLink_message:
+def system_time(stub: Autopilot, lk: LinkState, now: float) -> mavlink.MAVLink_message:
     return lk.mav.system_time_encode(0, stub.boot_ms(now))  # no GPS: Unix time unknown
 
 
-def autopilot_version(stub: PixhawkStub, lk: LinkState, now: float) -> mavlink.MAVLink_message:
+def autopilot_version(stub: Autopilot, lk: LinkState, now: float) -> mavlink.MAVLink_message:
     return lk.mav.autopilot_version_encode(PX4_CAPABILITIES, PX4_VERSION, 0, 0, 0,
                                            [0] * 8, [0] * 8, [0] * 8, 0x26AC, 0x0032,
                                            0x1234_5678_9ABC_0001, [0] * 18)
 
 
-def heartbeat(stub: PixhawkStub, lk: LinkState, now: float) -> mavlink.MAVLink_message:
+def heartbeat(stub: Autopilot, lk: LinkState, now: float) -> mavlink.MAVLink_message:
     return stub.heartbeat_message(lk)
 
 
@@ -142,8 +141,6 @@ BUILDERS: dict[int, Builder] = {
 def specific_force_frd(acc_enu: np.ndarray, roll: float, pitch: float,
                        yaw: float) -> np.ndarray:
     """What an accelerometer on the body reads (FRD), from the world acceleration (ENU)."""
-    from emulators.pixhawk.vehicle import G
-
     f = np.asarray(acc_enu, float) + np.array([0.0, 0.0, G])
     cr, sr = np.cos(roll), np.sin(roll)
     cp, sp = np.cos(pitch), np.sin(pitch)

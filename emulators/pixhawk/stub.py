@@ -28,9 +28,7 @@ from __future__ import annotations
 
 import math
 import os
-from collections import Counter
 from collections.abc import Callable
-from dataclasses import dataclass, field
 
 os.environ.setdefault("MAVLINK20", "1")  # before any pymavlink.mavutil import (NOTES 9.1)
 
@@ -48,50 +46,12 @@ from emulators.pixhawk.frames import (  # noqa: E402
     yaw_enu_to_ned,
 )
 from emulators.pixhawk.links import Link, Tap, make_link  # noqa: E402
+from emulators.pixhawk.linkstate import COMPID, SYSID, Counters, LinkState  # noqa: E402
 from emulators.pixhawk.params import ParamTable, encode_value  # noqa: E402
 from emulators.pixhawk.vehicle import Vehicle  # noqa: E402
 
 M = mavlink
-SYSID, COMPID = 1, 1
 HEARTBEAT_PERIOD_S = 1.0
-
-
-@dataclass
-class Counters:
-    """What the harness reads to see the link working."""
-
-    vision: int = 0  # VISION_POSITION_ESTIMATE / ODOMETRY / ATT_POS_MOCAP received
-    setpoints: int = 0  # SET_POSITION_TARGET_LOCAL_NED accepted
-    bad_frames: int = 0  # bad CRC, bad length, unknown id, garbage runs
-    bad_bytes: int = 0
-    messages: int = 0  # valid messages received on all links
-    commands: int = 0
-    handler_errors: int = 0  # valid messages whose content a handler could not use
-    rx: Counter = field(default_factory=Counter)  # per message type
-
-
-class LinkState:
-    """One link with its own MAVLink encoder (sequence numbers are per link, as in PX4), its
-    own parser, its peers, and its streams."""
-
-    def __init__(self, link: Link, kind: str, rates_hz: dict[int, float], now: float) -> None:
-        self.link = link
-        self.kind = kind  # "companion" | "gcs"
-        self.mav = M.MAVLink(None, srcSystem=SYSID, srcComponent=COMPID)
-        self.parser = M.MAVLink(None, srcSystem=SYSID, srcComponent=COMPID)
-        self.parser.robust_parsing = True
-        self.peers: set[tuple[int, int]] = set()
-        self.intervals: dict[int, float] = {k: 1.0 / v for k, v in rates_hz.items()}
-        self.next_due: dict[int, float] = {k: now for k in rates_hz}
-        self.tx_counts: Counter = Counter()
-
-    def set_interval(self, msg_id: int, interval_s: float | None, now: float) -> None:
-        if interval_s is None:
-            self.intervals.pop(msg_id, None)
-            self.next_due.pop(msg_id, None)
-        else:
-            self.intervals[msg_id] = interval_s
-            self.next_due[msg_id] = now
 
 
 class PixhawkStub:

@@ -1,20 +1,17 @@
 """SCIP command handlers: one function per command symbol, each turning a command line into the
 device's reply bytes and the state change it implies (SCIP_NOTES sections 1.4, 2 and 4).
 
-The handlers read and change a `ScipDevice` through its plain attributes; timing (when a reply is
+The handlers read and change the device (a `context.Scanner`) through its plain attributes; timing (when a reply is
 due) and streaming (the scan messages after an MD acknowledgement) live in `device.py`.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import TYPE_CHECKING
 
 from emulators.scip import codec
 from emulators.scip.codec import frame, info_line
-
-if TYPE_CHECKING:
-    from emulators.scip.device import ScipDevice
+from emulators.scip.context import Scanner
 
 # Parameter length of each command (SCIP_NOTES 2): start(4) end(4) cluster(2) [interval(1)
 # count(2)] for the data commands.
@@ -30,14 +27,14 @@ TM_MODE_COMMANDS = frozenset({"TM", "VV", "PP", "II", "RS"})
 # Bit rates SS knows at all (SCIP_NOTES 2.7); the model's own subset decides 04.
 SS_RATES = frozenset({19200, 38400, 57600, 115200, 250000, 500000, 750000})
 
-Handler = Callable[["ScipDevice", bytes, bytes, float], bytes]
+Handler = Callable[[Scanner, bytes, bytes, float], bytes]
 
 
 def _digits(b: bytes) -> int | None:
     return int(b) if b.isdigit() else None
 
 
-def execute(dev: ScipDevice, line: bytes, now: float) -> bytes:
+def execute(dev: Scanner, line: bytes, now: float) -> bytes:
     """The reply to one command line (terminator and NULs already removed)."""
     if dev.scip_version == "1.1":
         return _execute_scip11(dev, line)
@@ -62,7 +59,7 @@ def execute(dev: ScipDevice, line: bytes, now: float) -> bytes:
     return HANDLERS[sym](dev, line, params, now)
 
 
-def _execute_scip11(dev: ScipDevice, line: bytes) -> bytes:
+def _execute_scip11(dev: Scanner, line: bytes) -> bytes:
     # SCIP_NOTES 4 and pitfall 12: SCIP2.0 switches; V answers like SCIP 1.1 (unsummed lines,
     # INFERRED); anything else gets the one-character status E.
     if line == b"SCIP2.0":
@@ -78,15 +75,15 @@ def _execute_scip11(dev: ScipDevice, line: bytes) -> bytes:
 # --- information ------------------------------------------------------------------------------
 
 
-def _vv(dev: ScipDevice, line: bytes, params: bytes, now: float) -> bytes:
+def _vv(dev: Scanner, line: bytes, params: bytes, now: float) -> bytes:
     return frame(line, b"00", [info_line(k, v) for k, v in dev.model.vv])
 
 
-def _pp(dev: ScipDevice, line: bytes, params: bytes, now: float) -> bytes:
+def _pp(dev: Scanner, line: bytes, params: bytes, now: float) -> bytes:
     return frame(line, b"00", [info_line(k, v) for k, v in dev.model.pp])
 
 
-def _ii(dev: ScipDevice, line: bytes, params: bytes, now: float) -> bytes:
+def _ii(dev: Scanner, line: bytes, params: bytes, now: float) -> bytes:
     m = dev.model
     if dev.motor_level == 0:
         scsp = m.scsp_default
@@ -113,7 +110,7 @@ def _ii(dev: ScipDevice, line: bytes, params: bytes, now: float) -> bytes:
 # --- laser, reset, time -----------------------------------------------------------------------
 
 
-def _bm(dev: ScipDevice, line: bytes, params: bytes, now: float) -> bytes:
+def _bm(dev: Scanner, line: bytes, params: bytes, now: float) -> bytes:
     if dev.error_code is not None:
         return frame(line, b"01")  # laser malfunction (SCIP_NOTES 2.3)
     if dev.laser_on:
@@ -122,13 +119,13 @@ def _bm(dev: ScipDevice, line: bytes, params: bytes, now: float) -> bytes:
     return frame(line, b"00")
 
 
-def _qt(dev: ScipDevice, line: bytes, params: bytes, now: float) -> bytes:
+def _qt(dev: Scanner, line: bytes, params: bytes, now: float) -> bytes:
     dev.stop_stream()
     dev.laser_on = False
     return frame(line, b"00")
 
 
-def _rs(dev: ScipDevice, line: bytes, params: bytes, now: float) -> bytes:
+def _rs(dev: Scanner, line: bytes, params: bytes, now: float) -> bytes:
     # Laser off, default motor speed and bit rate, timer reset (SCIP_NOTES 2.5).
     dev.stop_stream()
     dev.laser_on = False
@@ -138,7 +135,7 @@ def _rs(dev: ScipDevice, line: bytes, params: bytes, now: float) -> bytes:
     return frame(line, b"00")
 
 
-def _tm(dev: ScipDevice, line: bytes, params: bytes, now: float) -> bytes:
+def _tm(dev: Scanner, line: bytes, params: bytes, now: float) -> bytes:
     code = params.decode("latin-1")
     if code == "0":
         if dev.time_adjust:
@@ -162,7 +159,7 @@ def _tm(dev: ScipDevice, line: bytes, params: bytes, now: float) -> bytes:
 # --- link and motor ---------------------------------------------------------------------------
 
 
-def _ss(dev: ScipDevice, line: bytes, params: bytes, now: float) -> bytes:
+def _ss(dev: Scanner, line: bytes, params: bytes, now: float) -> bytes:
     rate = _digits(params)
     if rate is None:
         return frame(line, b"01")
@@ -176,7 +173,7 @@ def _ss(dev: ScipDevice, line: bytes, params: bytes, now: float) -> bytes:
     return frame(line, b"00")
 
 
-def _cr(dev: ScipDevice, line: bytes, params: bytes, now: float) -> bytes:
+def _cr(dev: Scanner, line: bytes, params: bytes, now: float) -> bytes:
     if not dev.model.cr_supported:
         return frame(line, b"04")  # UTM-30LX: CR00 -> 04T (SCIP_NOTES 2.8, VERIFIED)
     level = _digits(params)
@@ -192,7 +189,7 @@ def _cr(dev: ScipDevice, line: bytes, params: bytes, now: float) -> bytes:
     return frame(line, b"00")
 
 
-def _hs(dev: ScipDevice, line: bytes, params: bytes, now: float) -> bytes:
+def _hs(dev: Scanner, line: bytes, params: bytes, now: float) -> bytes:
     if not dev.model.hs_supported:
         return frame(line, b"03")
     if params not in (b"0", b"1"):
@@ -207,7 +204,7 @@ def _hs(dev: ScipDevice, line: bytes, params: bytes, now: float) -> bytes:
 # --- measurement ------------------------------------------------------------------------------
 
 
-def _scan_params(dev: ScipDevice, params: bytes) -> tuple[bytes, tuple[int, ...]]:
+def _scan_params(dev: Scanner, params: bytes) -> tuple[bytes, tuple[int, ...]]:
     """Check start/end/cluster[/interval/count]; returns (status, values). Codes 01-07 in the
     order of SCIP_NOTES 2.12's MD table; end beyond the last step is 04, end < start 05."""
     fields = [(params[0:4], b"01"), (params[4:8], b"02"), (params[8:10], b"03")]
@@ -227,7 +224,7 @@ def _scan_params(dev: ScipDevice, params: bytes) -> tuple[bytes, tuple[int, ...]
     return b"00", tuple(values)
 
 
-def _gd(dev: ScipDevice, line: bytes, params: bytes, now: float) -> bytes:
+def _gd(dev: Scanner, line: bytes, params: bytes, now: float) -> bytes:
     status, v = _scan_params(dev, params)
     if status != b"00":
         return frame(line, status)
@@ -240,7 +237,7 @@ def _gd(dev: ScipDevice, line: bytes, params: bytes, now: float) -> bytes:
     return frame(line, b"00", dev.single_scan_lines(kind, start, end, size, now))
 
 
-def _md(dev: ScipDevice, line: bytes, params: bytes, now: float) -> bytes:
+def _md(dev: Scanner, line: bytes, params: bytes, now: float) -> bytes:
     status, v = _scan_params(dev, params)
     if status != b"00":
         return frame(line, status)

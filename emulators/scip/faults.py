@@ -10,14 +10,11 @@ from __future__ import annotations
 import heapq
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 import numpy as np
 
 from emulators.scip import codec
-
-if TYPE_CHECKING:
-    from emulators.scip.device import ScipDevice
+from emulators.scip.context import FaultTarget
 
 HEAD_LINES = 3  # echo, status, timestamp: the data lines of a scan message follow them
 
@@ -30,7 +27,7 @@ class FaultEvent:
 
 
 class Faults:
-    def __init__(self, device: ScipDevice, seed: int = 0) -> None:
+    def __init__(self, device: FaultTarget, seed: int = 0) -> None:
         self.dev = device
         self.rng = np.random.default_rng([seed, 0x5C1F])  # its own stream: noise stays the same
         self.log: list[FaultEvent] = []

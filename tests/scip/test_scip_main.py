@@ -13,7 +13,6 @@ from scip_helpers import Client
 from emulators.scip.codec import parse_reply
 
 ROOT = Path(__file__).resolve().parents[2]
-WORLD = ROOT / "fixtures" / "worlds" / "office_loop.toml"
 
 
 def _start(*args: str) -> tuple[subprocess.Popen, dict]:
@@ -49,23 +48,23 @@ def _gd(c: Client, cmd: bytes = b"GD0000108001") -> bytes:
     return c.read_message()
 
 
-@pytest.mark.skipif(not WORLD.exists(), reason="no fixture world")
-def test_standalone_with_a_world_file(tmp_path):
+@pytest.mark.parametrize("flag", ["--world", "--height"])
+def test_world_is_refused_with_where_to_go(tmp_path, flag):
+    # The standalone scanner knows only its room; a floor plan is the harness's (hil devices).
     link = tmp_path / "ttyACM1"
-    p, _ = _start("--model", "URG-04LX", "--link", str(link), "--instant", "--world", str(WORLD),
-                  "--pose", "1.25,7,0")
-    try:
-        c = Client(str(link))
-        c.send(b"SCIP2.0\n")
-        assert c.read_message() == b"SCIP2.0\n0\n\n"
-        assert c.reply(b"BM").status == b"00"
-        d = parse_reply(_gd(c, b"GD0044072501")).data(3)
-        assert len(d) == 682 and (d >= 20).sum() > 100  # real ranges, not only error codes
-        c.close()
-    finally:
-        p.send_signal(signal.SIGTERM)
-        assert p.wait(5) == 0, p.stderr.read()
+    r = subprocess.run([sys.executable, "-m", "emulators.scip", "--link", str(link), flag, "x"],
+                       cwd=ROOT, capture_output=True, text=True)
+    assert r.returncode == 2
+    assert "hil devices --world" in r.stderr
     assert not os.path.lexists(link)
+
+
+def test_help_says_where_worlds_are_served():
+    r = subprocess.run([sys.executable, "-m", "emulators.scip", "--help"], cwd=ROOT,
+                       capture_output=True, text=True)
+    assert r.returncode == 0
+    assert "hil devices --world" in r.stdout and "--world" not in r.stdout.replace(
+        "hil devices --world", "")
 
 
 def test_bad_model_is_refused(tmp_path):
