@@ -1,6 +1,7 @@
 //! Every tuning constant in one place, the paper's values as defaults, overridable from TOML.
 //! Lengths in metres, angles in degrees (as in files), times in seconds.
 //! An unknown key is an error that names it, so a typo never silently leaves a default in force.
+//! Long because it is one table: every constant with its meaning, its default and its check.
 
 use serde::Deserialize;
 
@@ -272,7 +273,37 @@ impl Config {
 
     /// Reject values the method cannot run with, naming the key.
     pub fn validate(&self) -> Result<(), String> {
-        let positive = [
+        for (key, v) in self.positive_values() {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(format!("{key}: expected a positive number, got {v}"));
+            }
+        }
+        if self.alpha_deg > 180.0 {
+            return Err(format!(
+                "alpha_deg: expected at most 180, got {}",
+                self.alpha_deg
+            ));
+        }
+        if !(self.dmin_m >= 0.0 && self.dmin_m < self.dmax_m) {
+            return Err(format!(
+                "dmin_m: expected 0 <= dmin_m < dmax_m, got {}",
+                self.dmin_m
+            ));
+        }
+        for (key, v) in self.non_negative_values() {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(format!("{key}: expected a number >= 0, got {v}"));
+            }
+        }
+        if self.min_segment_points < 2 {
+            return Err("min_segment_points: expected at least 2".to_string());
+        }
+        Ok(())
+    }
+
+    /// The keys that must be positive, with their values.
+    fn positive_values(&self) -> [(&'static str, f64); 17] {
+        [
             ("alpha_deg", self.alpha_deg),
             ("dmax_m", self.dmax_m),
             ("split_threshold_m", self.split_threshold_m),
@@ -290,25 +321,12 @@ impl Config {
             ("max_speed_z_mps", self.max_speed_z_mps),
             ("reference_accel_mps2", self.reference_accel_mps2),
             ("reference_yaw_rate_dps", self.reference_yaw_rate_dps),
-        ];
-        for (key, v) in positive {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(format!("{key}: expected a positive number, got {v}"));
-            }
-        }
-        if self.alpha_deg > 180.0 {
-            return Err(format!(
-                "alpha_deg: expected at most 180, got {}",
-                self.alpha_deg
-            ));
-        }
-        if !(self.dmin_m >= 0.0 && self.dmin_m < self.dmax_m) {
-            return Err(format!(
-                "dmin_m: expected 0 <= dmin_m < dmax_m, got {}",
-                self.dmin_m
-            ));
-        }
-        let non_negative = [
+        ]
+    }
+
+    /// The keys that must not be negative, with their values.
+    fn non_negative_values(&self) -> [(&'static str, f64); 32] {
+        [
             ("dmin_m", self.dmin_m),
             ("jump_base_m", self.jump_base_m),
             ("jump_per_m", self.jump_per_m),
@@ -341,16 +359,7 @@ impl Config {
             ("rpt_xy_zeta", self.rpt_xy_zeta),
             ("rpt_xy_ki", self.rpt_xy_ki),
             ("rpt_z_zeta", self.rpt_z_zeta),
-        ];
-        for (key, v) in non_negative {
-            if !(v.is_finite() && v >= 0.0) {
-                return Err(format!("{key}: expected a number >= 0, got {v}"));
-            }
-        }
-        if self.min_segment_points < 2 {
-            return Err("min_segment_points: expected at least 2".to_string());
-        }
-        Ok(())
+        ]
     }
 
     /// The grid angle in radians.

@@ -128,6 +128,23 @@ impl HeadingTracker {
         } else {
             0.0
         };
+        self.collect_votes(lines, pred);
+        let Some((c, used, _)) = self.choose(max_step) else {
+            return self.coast(lines, pred, prev);
+        };
+        self.psi = wrap_pi(pred - c);
+        self.initialized = true;
+        self.mark_grid(lines);
+        HeadingUpdate {
+            psi: self.psi,
+            dpsi: wrap_pi(self.psi - prev),
+            lines_used: used,
+            ok: true,
+        }
+    }
+
+    /// Each long enough line votes with its residual to the grid at the predicted heading.
+    fn collect_votes(&mut self, lines: &[Line], pred: f64) {
         self.votes.clear();
         for l in lines.iter().filter(|l| l.length >= self.min_line) {
             self.votes.push((
@@ -135,61 +152,61 @@ impl HeadingTracker {
                 self.weight(l),
             ));
         }
+    }
+
+    /// The consensus of the votes: correction, lines used, support.
+    fn choose(&mut self, max_step: f64) -> Option<(f64, usize, f64)> {
         let all = consensus_with_support(&self.votes, self.alpha, self.outlier);
         // The consensus of the lines near the prediction wins unless it is a minor one: a
         // gyro that reads nothing while the vehicle turns (or a stale one) must not freeze
         // the heading, so a much stronger consensus elsewhere still counts.
-        let chosen = if max_step.is_finite() {
-            self.gated.clear();
-            self.gated
-                .extend(self.votes.iter().filter(|(r, _)| r.abs() <= max_step));
-            match (
-                consensus_with_support(&self.gated, self.alpha, self.outlier),
-                all,
-            ) {
-                // The gate picks the mode; every line near it refines it (a gate cutting
-                // through the walls' spread would bias the mean).
-                (Some(g), Some(a)) if g.2 >= GATED_MIN_SHARE * a.2 => {
-                    let (c, used) = refine(&self.votes, g.0, self.alpha, self.outlier);
-                    Some((c, used, g.2))
-                }
-                (_, a) => a,
+        if !max_step.is_finite() {
+            return all;
+        }
+        self.gated.clear();
+        self.gated
+            .extend(self.votes.iter().filter(|(r, _)| r.abs() <= max_step));
+        match (
+            consensus_with_support(&self.gated, self.alpha, self.outlier),
+            all,
+        ) {
+            // The gate picks the mode; every line near it refines it (a gate cutting
+            // through the walls' spread would bias the mean).
+            (Some(g), Some(a)) if g.2 >= GATED_MIN_SHARE * a.2 => {
+                let (c, used) = refine(&self.votes, g.0, self.alpha, self.outlier);
+                Some((c, used, g.2))
             }
-        } else {
-            all
-        };
-        let Some((c, used, _)) = chosen else {
-            for l in lines.iter_mut() {
-                l.on_grid = false;
-                l.grid_inlier = false;
-            }
-            if self.initialized {
-                self.psi = pred;
-            }
-            return HeadingUpdate {
-                psi: self.psi,
-                dpsi: self.psi - prev,
-                lines_used: 0,
-                ok: false,
-            };
-        };
-        self.psi = wrap_pi(pred - c);
-        self.initialized = true;
-        // A short line's direction is noisy: it is on the grid when within the outlier gate or
-        // within three of its own direction sigmas (a 0.4 m pillar face at 30 mm noise is
-        // +-3 degrees), so short grid walls still count for association.
-        // Point features keep the strict gate (`grid_inlier`): a noisy short line's ends and
-        // corners are the noisiest features there are.
+            (_, a) => a,
+        }
+    }
+
+    /// No consensus: no line is on the grid, the heading coasts on the prediction.
+    fn coast(&mut self, lines: &mut [Line], pred: f64, prev: f64) -> HeadingUpdate {
+        for l in lines.iter_mut() {
+            l.on_grid = false;
+            l.grid_inlier = false;
+        }
+        if self.initialized {
+            self.psi = pred;
+        }
+        HeadingUpdate {
+            psi: self.psi,
+            dpsi: self.psi - prev,
+            lines_used: 0,
+            ok: false,
+        }
+    }
+
+    /// A short line's direction is noisy: it is on the grid when within the outlier gate or
+    /// within three of its own direction sigmas (a 0.4 m pillar face at 30 mm noise is
+    /// +-3 degrees), so short grid walls still count for association.
+    /// Point features keep the strict gate (`grid_inlier`): a noisy short line's ends and
+    /// corners are the noisiest features there are.
+    fn mark_grid(&self, lines: &mut [Line]) {
         for l in lines.iter_mut() {
             let r = heading_residual(self.psi, l.direction(), self.alpha).abs();
             l.grid_inlier = r < self.outlier;
             l.on_grid = r < self.outlier.max(3.0 * direction_sigma(l));
-        }
-        HeadingUpdate {
-            psi: self.psi,
-            dpsi: wrap_pi(self.psi - prev),
-            lines_used: used,
-            ok: true,
         }
     }
 }

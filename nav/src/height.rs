@@ -36,6 +36,13 @@ const MIN_CEILING_M: f64 = 0.5;
 /// Two surfaces within this of each other are one, metres.
 const SURFACE_MERGE_M: f64 = 0.05;
 
+/// A horizontal line's depth below the body origin: its midpoint's, not its Hesse d (a short
+/// piece tilted by a degree or two far out, next to a wall foot, has a d well beyond the
+/// floor's).
+fn depth(l: &Line) -> f64 {
+    -0.5 * (l.p0[1] + l.p1[1])
+}
+
 pub struct HeightEstimator {
     geom: ScanGeometry,
     mount: Mount,
@@ -89,80 +96,27 @@ impl HeightEstimator {
         let proj = Projection::new(&self.mount, roll, pitch, Plane::Xz, self.dmin, self.dmax);
         scan_to_points(&self.geom, scan, &proj, &mut self.table, &mut self.pts);
         split_and_merge(&self.pts, &self.seg, &mut self.lines);
-        // Candidates: normal pointing down (a = -90 degrees in the x-z plane), long enough.
-        // A candidate's height is its midpoint's depth, not its Hesse d: a short piece tilted by
-        // a degree or two far out (next to a wall foot) has a d well beyond the floor's.
-        let (max_tilt, min_length) = (self.max_tilt, self.min_length);
-        let floorish = move |l: &&Line| {
-            paper_mod(l.a + FRAC_PI_2, TAU).abs() < max_tilt && l.length >= min_length
-        };
-        let depth = |l: &Line| -0.5 * (l.p0[1] + l.p1[1]);
-        // The ceiling: the lowest horizontal line above with its normal pointing up.
-        let ceiling = self
-            .lines
-            .iter()
-            .filter(|l| paper_mod(l.a - FRAC_PI_2, TAU).abs() < max_tilt && l.length >= min_length)
-            .map(|l| -depth(l))
-            .filter(|&e| e > MIN_CEILING_M)
-            .reduce(f64::min);
+        let ceiling = self.ceiling();
         let none = HeightResult {
             ceiling,
             ..HeightResult::default()
         };
-        let Some(farthest) = self
-            .lines
-            .iter()
-            .filter(floorish)
-            .map(depth)
-            .reduce(f64::max)
-        else {
-            return none;
-        };
-        let Some(floor) = self
-            .lines
-            .iter()
-            .filter(floorish)
-            .filter(|l| depth(l) >= farthest - self.group)
-            .reduce(|a, b| if b.length > a.length { b } else { a })
-            .copied()
-        else {
+        let Some(floor) = self.floor_line() else {
             return none;
         };
         let t = scan.timestamp_s;
         let h = depth(&floor);
-        // How far the height may have changed since the last accepted one.
-        let window = |at: f64| {
-            let dt = if t.is_finite() && t > at { t - at } else { 0.0 };
-            self.jump + self.max_vz * dt
-        };
         match self.last {
-            Some((last, at)) if h < last - window(at) => {
+            Some((last, at)) if h < last - self.window(t, at) => {
                 // The floor is out of view: a known surface at the right depth gives the height.
-                let w = window(at);
-                let best = self
-                    .lines
-                    .iter()
-                    .filter(floorish)
-                    .flat_map(|l| {
-                        self.surfaces
-                            .iter()
-                            .map(move |&(s, _)| (depth(l) + s, l.length))
+                self.height_from_surface(t, last, at)
+                    .map_or(none, |(hs, len)| HeightResult {
+                        height: hs,
+                        ok: true,
+                        floor_length: len,
+                        from_surface: true,
+                        ceiling,
                     })
-                    .filter(|&(hs, _)| (hs - last).abs() < w)
-                    .min_by(|a, b| (a.0 - last).abs().total_cmp(&(b.0 - last).abs()));
-                match best {
-                    Some((hs, len)) if hs > 0.0 => {
-                        self.last = Some((hs, t));
-                        HeightResult {
-                            height: hs,
-                            ok: true,
-                            floor_length: len,
-                            from_surface: true,
-                            ceiling,
-                        }
-                    }
-                    _ => none,
-                }
             }
             _ => {
                 if h > 0.0 {
@@ -177,6 +131,69 @@ impl HeightEstimator {
                     ceiling,
                 }
             }
+        }
+    }
+
+    /// Candidates for the floor: normal pointing down (a = -90 degrees in the x-z plane), long
+    /// enough.
+    fn floorish(&self, l: &Line) -> bool {
+        paper_mod(l.a + FRAC_PI_2, TAU).abs() < self.max_tilt && l.length >= self.min_length
+    }
+
+    /// The ceiling: the lowest horizontal line above with its normal pointing up.
+    fn ceiling(&self) -> Option<f64> {
+        let (max_tilt, min_length) = (self.max_tilt, self.min_length);
+        self.lines
+            .iter()
+            .filter(|l| paper_mod(l.a - FRAC_PI_2, TAU).abs() < max_tilt && l.length >= min_length)
+            .map(|l| -depth(l))
+            .filter(|&e| e > MIN_CEILING_M)
+            .reduce(f64::min)
+    }
+
+    /// The longest of the farthest group of floor candidates.
+    fn floor_line(&self) -> Option<Line> {
+        let farthest = self
+            .lines
+            .iter()
+            .filter(|l| self.floorish(l))
+            .map(depth)
+            .reduce(f64::max)?;
+        self.lines
+            .iter()
+            .filter(|l| self.floorish(l))
+            .filter(|l| depth(l) >= farthest - self.group)
+            .reduce(|a, b| if b.length > a.length { b } else { a })
+            .copied()
+    }
+
+    /// How far the height may have changed since the last accepted one, at `at`.
+    fn window(&self, t: f64, at: f64) -> f64 {
+        let dt = if t.is_finite() && t > at { t - at } else { 0.0 };
+        self.jump + self.max_vz * dt
+    }
+
+    /// The floor out of view: the height from a floor candidate that is a known surface,
+    /// the one nearest the last height `last` (accepted at `at`); its height and length.
+    fn height_from_surface(&mut self, t: f64, last: f64, at: f64) -> Option<(f64, f64)> {
+        let w = self.window(t, at);
+        let best = self
+            .lines
+            .iter()
+            .filter(|l| self.floorish(l))
+            .flat_map(|l| {
+                self.surfaces
+                    .iter()
+                    .map(move |&(s, _)| (depth(l) + s, l.length))
+            })
+            .filter(|&(hs, _)| (hs - last).abs() < w)
+            .min_by(|a, b| (a.0 - last).abs().total_cmp(&(b.0 - last).abs()));
+        match best {
+            Some((hs, len)) if hs > 0.0 => {
+                self.last = Some((hs, t));
+                Some((hs, len))
+            }
+            _ => None,
         }
     }
 

@@ -1,19 +1,22 @@
 //! orthonav: the method of the paper as a library free of I/O, one module per step.
 //! The binary (`main.rs` and `app/`) wraps it with the serial devices and the command line.
+//!
+//! Dependencies point one way, in the order of the method: scan -> line_fit -> segmentation ->
+//! lines -> heading -> association -> odometry -> localizer -> control/reference -> flight.
 
 pub mod association; // point and line association
 pub mod config; // every tuning constant, paper defaults, TOML override
 pub mod control; // RPT outer loop
+pub mod flight; // mission sequencing as a pure state machine
 pub mod heading; // rotation tracking on the alpha grid
 pub mod height; // height from the vertical scanner
-pub mod lines; // orthogonal line fit, end points, corners, occlusion flags
-pub mod localizer;
+pub mod line_fit; // the orthogonal least-squares line in Hesse form
+pub mod lines; // end points, corners, occlusion flags
+pub mod localizer; // one frame: the steps above glued together
+pub mod mission; // mission file
 pub mod modop; // the paper's `%` operator (equation 2)
 pub mod odometry; // weighted least-squares position tracking, keyframes
 pub mod reference; // waypoints to position, velocity, acceleration
 pub mod scan; // SCIP geometry, raw scans to points
-pub mod segmentation; // break at jumps, split, merge // one frame: the steps above glued together
-
-pub mod flight;
-pub mod mission; // mission file
-pub mod scip; // SCIP 2.0 codec and stream parser (pure, no I/O) // mission sequencing as a pure state machine
+pub mod scip; // SCIP 2.0 codec and stream parser (pure, no I/O)
+pub mod segmentation; // break at jumps, split, merge

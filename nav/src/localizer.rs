@@ -12,15 +12,16 @@
 //! height is known (`floor_clearance_m`); point features must sit on grid lines (always);
 //! association runs against a keyframe (`keyframes`, off = the paper's frame to frame).
 
+mod position;
+
 use crate::association::{
     to_map_lines, to_map_points, Associator, Gates, LineMatch, MapLine, MapPoint, PointMatch,
 };
-use crate::config::{Config, TranslationMode};
-use crate::heading::HeadingTracker;
+use crate::config::Config;
+use crate::heading::{HeadingTracker, HeadingUpdate};
 use crate::height::HeightEstimator;
 use crate::lines::{extract_features, flag_off_grid_features, FeatureParams, Line, PointFeature};
-use crate::modop::wrap_pi;
-use crate::odometry::{self, Weights};
+use crate::odometry::Weights;
 use crate::scan::{scan_to_points, BeamPoint, BeamTable, Plane, Projection, Scan, ScanGeometry};
 use crate::segmentation::{split_and_merge, SegParams};
 
@@ -158,6 +159,29 @@ impl Localizer {
     /// Process one horizontal scan with the attitude matched to its time; returns the estimate.
     pub fn process_horizontal(&mut self, scan: &Scan, att: Attitude) -> Estimate {
         let t = scan.timestamp_s;
+        let dt = self.frame_interval(t);
+        let att = level_if_unknown(att);
+        // Steps 1-3.
+        let proj = self.projection(att);
+        self.extract_features(scan, &proj);
+        // Step 4.
+        let hu = self.track_heading(att, dt);
+        let est = self.frame_estimate(t, &hu);
+        if !self.heading.initialized() {
+            // No wall yet: the map frame is not defined, stay at the origin.
+            self.est = est;
+            return est;
+        }
+        let psi = hu.psi;
+        self.features_to_map(psi);
+        // Steps 5-7.
+        let matched = self.track_position(att, psi, dt);
+        self.update_reference(matched, psi);
+        self.publish(est, psi, matched)
+    }
+
+    /// Seconds since the previous horizontal frame, 0 when there is none to extrapolate from.
+    fn frame_interval(&mut self, t: f64) -> f64 {
         // A gap longer than the scanner-loss timeout (or time going backwards after a
         // re-enumeration) voids the velocity: predict from rest rather than extrapolate.
         let dt = match self.last_t {
@@ -170,18 +194,11 @@ impl Localizer {
         if t.is_finite() {
             self.last_t = Some(t);
         }
-        // A NaN attitude (a bad message) must not poison every point: assume level.
-        let att = if att.roll.is_finite() && att.pitch.is_finite() {
-            att
-        } else {
-            Attitude {
-                roll: 0.0,
-                pitch: 0.0,
-                ..att
-            }
-        };
+        dt
+    }
 
-        // Steps 1-3.
+    /// Step 1's projection of this frame: tilt, floor and ceiling filters, de-skew.
+    fn projection(&self, att: Attitude) -> Projection {
         let c = &self.cfg;
         let mut proj = Projection::new(
             &c.horizontal_mount,
@@ -216,13 +233,12 @@ impl Localizer {
                 -s * self.vel[0] + co * self.vel[1],
             ];
         }
-        scan_to_points(
-            &self.horizontal,
-            scan,
-            &proj,
-            &mut self.table,
-            &mut self.pts,
-        );
+        proj
+    }
+
+    /// Steps 1-3: points, lines, point features of the frame.
+    fn extract_features(&mut self, scan: &Scan, proj: &Projection) {
+        scan_to_points(&self.horizontal, scan, proj, &mut self.table, &mut self.pts);
         split_and_merge(&self.pts, &self.seg, &mut self.lines);
         extract_features(
             &self.pts,
@@ -231,7 +247,10 @@ impl Localizer {
             &self.features,
             &mut self.feats,
         );
+    }
 
+    /// Step 4: the heading on the alpha grid, with the gyro's prediction when there is one.
+    fn track_heading(&mut self, att: Attitude, dt: f64) -> HeadingUpdate {
         // Step 4. MAVLink yaw rate is clockwise positive; map yaw is counter-clockwise.
         let (prediction, max_step) = match (self.cfg.gyro_prediction, att.yaw_rate) {
             (true, Some(r)) if r.is_finite() && dt > 0.0 => {
@@ -239,10 +258,13 @@ impl Localizer {
             }
             _ => (0.0, f64::INFINITY),
         };
-        let hu = self
-            .heading
-            .update_within(&mut self.lines, prediction, max_step);
-        let mut est = Estimate {
+        self.heading
+            .update_within(&mut self.lines, prediction, max_step)
+    }
+
+    /// The frame's estimate before the position step: time, height, heading status.
+    fn frame_estimate(&self, t: f64, hu: &HeadingUpdate) -> Estimate {
+        Estimate {
             // a timestamp that is no number keeps the last one (the frame still counts)
             t: if t.is_finite() { t } else { self.est.t },
             z: self.z,
@@ -251,13 +273,11 @@ impl Localizer {
             heading_ok: hu.ok,
             lines_used: hu.lines_used,
             ..self.est
-        };
-        if !self.heading.initialized() {
-            // No wall yet: the map frame is not defined, stay at the origin.
-            self.est = est;
-            return est;
         }
-        let psi = hu.psi;
+    }
+
+    /// The frame's features in the map frame's orientation, off-grid point features flagged.
+    fn features_to_map(&mut self, psi: f64) {
         flag_off_grid_features(&self.lines, &mut self.feats);
         to_map_points(&self.feats, psi, &mut self.cur_points);
         to_map_lines(
@@ -267,79 +287,11 @@ impl Localizer {
             self.cfg.line_angle_gate_deg.to_radians(),
             &mut self.cur_lines,
         );
+    }
 
-        // Steps 5-7.
-        let (mut points_matched, mut lines_matched) = (0, 0);
-        // Beyond the paper: the tilt is the horizontal acceleration (thrust along body z holding
-        // the weight, less the drag), so the prediction follows the vehicle along directions the
-        // walls leave unobserved (a corridor's axis while it accelerates and the far end wall
-        // drops out of the tilted scan plane).
-        let acc = self.tilt_acceleration(att, psi);
-        if self.reference.valid {
-            let v_mid = [
-                self.vel[0] + 0.5 * acc[0] * dt,
-                self.vel[1] + 0.5 * acc[1] * dt,
-            ];
-            let pred = [self.pos[0] + v_mid[0] * dt, self.pos[1] + v_mid[1] * dt];
-            let r = &self.reference;
-            let t_pred = [pred[0] - r.pos[0], pred[1] - r.pos[1]];
-            self.point_matches.clear();
-            self.line_matches.clear();
-            if self.weights.mode != TranslationMode::Lines {
-                self.assoc.points(
-                    &self.cur_points,
-                    &r.points,
-                    t_pred,
-                    &self.gates,
-                    &mut self.point_matches,
-                );
-            }
-            if self.weights.mode != TranslationMode::Points {
-                self.assoc.lines(
-                    &self.cur_lines,
-                    &r.lines,
-                    t_pred,
-                    &self.gates,
-                    &mut self.line_matches,
-                );
-            }
-            let outlier = 0.5 * self.gates.point.min(self.gates.line_offset);
-            let sol = odometry::solve(
-                &self.point_matches,
-                &self.line_matches,
-                &self.weights,
-                t_pred,
-                outlier,
-            );
-            // Never let a degenerate solve poison the state: fall back to the prediction.
-            let t_sol = if sol.t.iter().all(|v| v.is_finite()) {
-                sol.t
-            } else {
-                t_pred
-            };
-            let new_pos = [r.pos[0] + t_sol[0], r.pos[1] + t_sol[1]];
-            if dt > 0.0 {
-                // Integrate the acceleration, correct by the innovation of the mean velocity
-                // over the frame (without acceleration: a low-pass of differenced positions).
-                let k = dt / (self.cfg.velocity_tau_s + dt);
-                for i in 0..2 {
-                    let measured = (new_pos[i] - self.pos[i]) / dt;
-                    self.vel[i] += acc[i] * dt + k * (measured - v_mid[i]);
-                }
-            }
-            self.pos = new_pos;
-            points_matched = sol.points_used;
-            lines_matched = sol.lines_used;
-        }
-        if self.needs_new_reference(points_matched + lines_matched, psi) {
-            let r = &mut self.reference;
-            std::mem::swap(&mut r.points, &mut self.cur_points);
-            std::mem::swap(&mut r.lines, &mut self.cur_lines);
-            r.pos = self.pos;
-            r.psi = psi;
-            r.valid = true;
-        }
-
+    /// The estimate with the frame's pose, velocity and match counts.
+    fn publish(&mut self, mut est: Estimate, psi: f64, matched: (usize, usize)) -> Estimate {
+        let (points_matched, lines_matched) = matched;
         est.x = self.pos[0];
         est.y = self.pos[1];
         est.yaw = psi;
@@ -349,69 +301,6 @@ impl Localizer {
         est.lines_matched = lines_matched;
         self.est = est;
         est
-    }
-
-    /// Horizontal acceleration in the map frame from the tilt: thrust along the body z axis
-    /// with its vertical component holding the weight, less linear drag (`drag_per_s`).
-    /// Zero when `tilt_acceleration` is off, and on the ground (below the floor filter's height).
-    fn tilt_acceleration(&self, att: Attitude, psi: f64) -> [f64; 2] {
-        // On the ground the airframe rests on its legs whatever its tilt.
-        let airborne = self.height_ok && self.z > self.cfg.floor_filter_min_height_m;
-        if !self.cfg.tilt_acceleration || !airborne {
-            return [0.0; 2];
-        }
-        // Body z in the level frame (FLU, yaw-free).
-        let bz = crate::scan::mat_vec(
-            &crate::scan::level_from_body(att.roll, att.pitch),
-            [0.0, 0.0, 1.0],
-        );
-        if bz[2] < 0.5 {
-            return [0.0; 2]; // beyond 60 degrees of tilt the model means nothing
-        }
-        const G: f64 = 9.80665;
-        let (ax, ay) = (G * bz[0] / bz[2], G * bz[1] / bz[2]);
-        let (s, c) = psi.sin_cos();
-        let drag = self.cfg.drag_per_s;
-        [
-            c * ax - s * ay - drag * self.vel[0],
-            s * ax + c * ay - drag * self.vel[1],
-        ]
-    }
-
-    /// Keyframe policy (DESIGN.md step 7, beyond the paper): keep the reference while it still
-    /// matches well and the vehicle is near it, so per-frame errors do not add up. A frame with
-    /// nothing usable never becomes the reference (the next frame would have nothing to match),
-    /// and too few matches only replace it when this frame offers more (a corridor's two walls
-    /// are all there is).
-    fn needs_new_reference(&self, matches: usize, psi: f64) -> bool {
-        let r = &self.reference;
-        if !r.valid {
-            return true;
-        }
-        let available = self.usable_features();
-        if available == 0 {
-            return false;
-        }
-        if !self.cfg.keyframes {
-            return true;
-        }
-        let moved = (self.pos[0] - r.pos[0]).hypot(self.pos[1] - r.pos[1]);
-        (matches < self.cfg.keyframe_min_matches && available > matches)
-            || moved > self.cfg.keyframe_max_distance_m
-            || wrap_pi(psi - r.psi).abs() > self.cfg.keyframe_max_turn_deg.to_radians()
-    }
-
-    /// Features of this frame that the translation mode can match.
-    fn usable_features(&self) -> usize {
-        let points = match self.weights.mode {
-            TranslationMode::Lines => 0,
-            _ => self.cur_points.iter().filter(|p| !p.occluded).count(),
-        };
-        let lines = match self.weights.mode {
-            TranslationMode::Points => 0,
-            _ => self.cur_lines.len(),
-        };
-        points + lines
     }
 
     /// Process one vertical scan; updates the height used by the next estimates.
@@ -463,5 +352,18 @@ impl Localizer {
     /// Point features of the last horizontal frame (body frame, level).
     pub fn features(&self) -> &[PointFeature] {
         &self.feats
+    }
+}
+
+/// A NaN attitude (a bad message) must not poison every point: assume level.
+fn level_if_unknown(att: Attitude) -> Attitude {
+    if att.roll.is_finite() && att.pitch.is_finite() {
+        att
+    } else {
+        Attitude {
+            roll: 0.0,
+            pitch: 0.0,
+            ..att
+        }
     }
 }

@@ -3,7 +3,7 @@
 //! the ones with too few points or too short. Output: fitted lines in scan order.
 
 use crate::config::Config;
-use crate::lines::{fit_line, Line};
+use crate::line_fit::{fit_line, Line};
 use crate::modop::paper_mod;
 use crate::scan::BeamPoint;
 use std::f64::consts::PI;

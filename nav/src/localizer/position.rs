@@ -1,0 +1,172 @@
+//! Steps 5-7 of a frame: predict the position (with the tilt's acceleration), associate with
+//! the reference frame, solve, filter the velocity; then the keyframe policy.
+
+use super::{Attitude, Localizer};
+use crate::config::TranslationMode;
+use crate::modop::wrap_pi;
+use crate::odometry;
+
+impl Localizer {
+    /// Steps 5-7: the position against the reference frame; returns the point and line matches
+    /// used (none before there is a reference).
+    pub(super) fn track_position(&mut self, att: Attitude, psi: f64, dt: f64) -> (usize, usize) {
+        // Beyond the paper: the tilt is the horizontal acceleration (thrust along body z holding
+        // the weight, less the drag), so the prediction follows the vehicle along directions the
+        // walls leave unobserved (a corridor's axis while it accelerates and the far end wall
+        // drops out of the tilted scan plane).
+        let acc = self.tilt_acceleration(att, psi);
+        if !self.reference.valid {
+            return (0, 0);
+        }
+        let (v_mid, t_pred) = self.predict(acc, dt);
+        self.associate(t_pred);
+        let sol = self.solve(t_pred);
+        // Never let a degenerate solve poison the state: fall back to the prediction.
+        let t_sol = if sol.t.iter().all(|v| v.is_finite()) {
+            sol.t
+        } else {
+            t_pred
+        };
+        let r = &self.reference;
+        let new_pos = [r.pos[0] + t_sol[0], r.pos[1] + t_sol[1]];
+        self.update_velocity(new_pos, acc, v_mid, dt);
+        self.pos = new_pos;
+        (sol.points_used, sol.lines_used)
+    }
+
+    /// Mean velocity over the frame and the predicted translation from the reference.
+    fn predict(&self, acc: [f64; 2], dt: f64) -> ([f64; 2], [f64; 2]) {
+        let v_mid = [
+            self.vel[0] + 0.5 * acc[0] * dt,
+            self.vel[1] + 0.5 * acc[1] * dt,
+        ];
+        let pred = [self.pos[0] + v_mid[0] * dt, self.pos[1] + v_mid[1] * dt];
+        let r = &self.reference;
+        (v_mid, [pred[0] - r.pos[0], pred[1] - r.pos[1]])
+    }
+
+    /// Steps 5-6: pair this frame's features with the reference's, the translation mode's kinds
+    /// only.
+    fn associate(&mut self, t_pred: [f64; 2]) {
+        let r = &self.reference;
+        self.point_matches.clear();
+        self.line_matches.clear();
+        if self.weights.mode != TranslationMode::Lines {
+            self.assoc.points(
+                &self.cur_points,
+                &r.points,
+                t_pred,
+                &self.gates,
+                &mut self.point_matches,
+            );
+        }
+        if self.weights.mode != TranslationMode::Points {
+            self.assoc.lines(
+                &self.cur_lines,
+                &r.lines,
+                t_pred,
+                &self.gates,
+                &mut self.line_matches,
+            );
+        }
+    }
+
+    /// Step 7: weighted least squares over the matches.
+    fn solve(&self, t_pred: [f64; 2]) -> odometry::Solution {
+        let outlier = 0.5 * self.gates.point.min(self.gates.line_offset);
+        odometry::solve(
+            &self.point_matches,
+            &self.line_matches,
+            &self.weights,
+            t_pred,
+            outlier,
+        )
+    }
+
+    /// Integrate the acceleration, correct by the innovation of the mean velocity over the
+    /// frame (without acceleration: a low-pass of differenced positions).
+    fn update_velocity(&mut self, new_pos: [f64; 2], acc: [f64; 2], v_mid: [f64; 2], dt: f64) {
+        if dt > 0.0 {
+            let k = dt / (self.cfg.velocity_tau_s + dt);
+            for i in 0..2 {
+                let measured = (new_pos[i] - self.pos[i]) / dt;
+                self.vel[i] += acc[i] * dt + k * (measured - v_mid[i]);
+            }
+        }
+    }
+
+    /// Keep the reference or make this frame the new one.
+    pub(super) fn update_reference(&mut self, matched: (usize, usize), psi: f64) {
+        if self.needs_new_reference(matched.0 + matched.1, psi) {
+            let r = &mut self.reference;
+            std::mem::swap(&mut r.points, &mut self.cur_points);
+            std::mem::swap(&mut r.lines, &mut self.cur_lines);
+            r.pos = self.pos;
+            r.psi = psi;
+            r.valid = true;
+        }
+    }
+
+    /// Horizontal acceleration in the map frame from the tilt: thrust along the body z axis
+    /// with its vertical component holding the weight, less linear drag (`drag_per_s`).
+    /// Zero when `tilt_acceleration` is off, and on the ground (below the floor filter's height).
+    fn tilt_acceleration(&self, att: Attitude, psi: f64) -> [f64; 2] {
+        // On the ground the airframe rests on its legs whatever its tilt.
+        let airborne = self.height_ok && self.z > self.cfg.floor_filter_min_height_m;
+        if !self.cfg.tilt_acceleration || !airborne {
+            return [0.0; 2];
+        }
+        // Body z in the level frame (FLU, yaw-free).
+        let bz = crate::scan::mat_vec(
+            &crate::scan::level_from_body(att.roll, att.pitch),
+            [0.0, 0.0, 1.0],
+        );
+        if bz[2] < 0.5 {
+            return [0.0; 2]; // beyond 60 degrees of tilt the model means nothing
+        }
+        const G: f64 = 9.80665;
+        let (ax, ay) = (G * bz[0] / bz[2], G * bz[1] / bz[2]);
+        let (s, c) = psi.sin_cos();
+        let drag = self.cfg.drag_per_s;
+        [
+            c * ax - s * ay - drag * self.vel[0],
+            s * ax + c * ay - drag * self.vel[1],
+        ]
+    }
+
+    /// Keyframe policy (DESIGN.md step 7, beyond the paper): keep the reference while it still
+    /// matches well and the vehicle is near it, so per-frame errors do not add up. A frame with
+    /// nothing usable never becomes the reference (the next frame would have nothing to match),
+    /// and too few matches only replace it when this frame offers more (a corridor's two walls
+    /// are all there is).
+    fn needs_new_reference(&self, matches: usize, psi: f64) -> bool {
+        let r = &self.reference;
+        if !r.valid {
+            return true;
+        }
+        let available = self.usable_features();
+        if available == 0 {
+            return false;
+        }
+        if !self.cfg.keyframes {
+            return true;
+        }
+        let moved = (self.pos[0] - r.pos[0]).hypot(self.pos[1] - r.pos[1]);
+        (matches < self.cfg.keyframe_min_matches && available > matches)
+            || moved > self.cfg.keyframe_max_distance_m
+            || wrap_pi(psi - r.psi).abs() > self.cfg.keyframe_max_turn_deg.to_radians()
+    }
+
+    /// Features of this frame that the translation mode can match.
+    fn usable_features(&self) -> usize {
+        let points = match self.weights.mode {
+            TranslationMode::Lines => 0,
+            _ => self.cur_points.iter().filter(|p| !p.occluded).count(),
+        };
+        let lines = match self.weights.mode {
+            TranslationMode::Points => 0,
+            _ => self.cur_lines.len(),
+        };
+        points + lines
+    }
+}
