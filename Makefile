@@ -46,7 +46,7 @@ demo: venv nav
 # Every figure of docs/BENCHMARKS.md in one run, plus the benchmark tests' printed figures.
 bench: venv nav
 	$(PY) -m pytest -q -m benchmark -s
-	$(PY) -m harness.bench
+	$(PY) tools/bench.py
 
 # Realistic bugs patched into scratch copies of the navigator: every one must fail a scenario.
 mutants: venv nav

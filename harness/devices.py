@@ -1,64 +1,82 @@
-"""`hil devices`: the emulated scanners and the autopilot stub alone, in real time, at stable
-paths, so a person can point a real driver, MAVSDK or QGroundControl at them. The vehicle holds
-its pose until something flies it (the stub's position source is the truth here)."""
+"""The devices every bench shares: the two scanners on their ptys, and the gate that holds
+lockstep time while a navigator sets them up.
+
+The vertical scanner is added to the loop before the horizontal one: at a shared instant its
+scan is written first, so when the navigator has a horizontal scan complete, everything older is
+there too.
+"""
 
 from __future__ import annotations
 
-import dataclasses
-import json
-import signal
-import tempfile
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 
-from harness.cli import UsageError
-from harness.record import Recorder
-from harness.rig import Rig
-from harness.run import find_scenario
-from harness.scenario import Start
-from harness.world.floorplan import load_world
+from emulators.loop import EventLoop, SimClock
+from emulators.pixhawk.stub import PixhawkStub
+from emulators.scip.device import ScanHook, ScipDevice
+from emulators.scip.models import ScannerModel
+from emulators.scip.room import RangeSource
+
+# Wall seconds the lockstep start waits for a navigator to open the vertical scanner.
+VERTICAL_GRACE_S = 3.0
+LINK_FILES = {"lidar_h": "ttyACM0", "lidar_v": "ttyACM1", "mavlink": "ttyS1"}
 
 
-def _pose(text: str) -> Start:
-    try:
-        x, y, yaw = (float(v) for v in text.split(","))
-    except ValueError:
-        raise UsageError(f"--pose {text!r}: expected X,Y,YAW_DEG") from None
-    return Start(x, y, yaw)
+@dataclass(frozen=True)
+class ScannerSpec:
+    model: ScannerModel | str
+    source: RangeSource
+    on_scan_written: ScanHook | None = None
+    seed: int = 0
 
 
-def serve_devices(world: str | None, pose: str | None, links: str, gcs: str | None) -> int:
-    sc = find_scenario("office_loop")
-    if world:
-        p = Path(world)
-        if p.suffix == ".toml" and p.exists() and "start" not in p.read_text():
-            sc = dataclasses.replace(sc, world=load_world(p), world_path=p.resolve())
-        else:
-            sc = find_scenario(world)
-    if pose:
-        sc = dataclasses.replace(sc, start=_pose(pose))
-    stop = False
+def scanner_pair(loop: EventLoop, clock: SimClock, link_dir: Path, h: ScannerSpec, v: ScannerSpec,
+                 instant: bool) -> tuple[ScipDevice, ScipDevice]:
+    """The horizontal and vertical scanners at `link_dir`'s stable paths, on `loop`."""
+    devs = {}
+    for name, spec in (("lidar_h", h), ("lidar_v", v)):
+        devs[name] = ScipDevice(spec.model, clock, link=link_dir / LINK_FILES[name], source=spec.source,
+                                seed=spec.seed, on_scan_written=spec.on_scan_written, instant=instant)
+    loop.add(devs["lidar_v"])
+    loop.add(devs["lidar_h"])
+    return devs["lidar_h"], devs["lidar_v"]
 
-    def on_signal(signum: int, frame: object) -> None:
-        nonlocal stop
-        stop = True
 
-    signal.signal(signal.SIGINT, on_signal)
-    signal.signal(signal.SIGTERM, on_signal)
-    with tempfile.TemporaryDirectory(prefix="hil-devices-") as tmp:
-        rec = Recorder(Path(tmp) / "devices.mcap")
-        rig = Rig(sc, seed=sc.seed, mode="realtime", speed=1.0, link_dir=Path(links), recorder=rec,
-                  stall_timeout_s=5.0, gcs=gcs, position_source="truth")
-        try:
-            print(json.dumps({
-                "world": str(sc.world_path),
-                "pose": [sc.start.x, sc.start.y, sc.start.yaw_deg],
-                "lidar_h": {"model": sc.devices.lidar_h.model, "path": rig.lidar_h_path},
-                "lidar_v": {"model": sc.devices.lidar_v.model, "path": rig.lidar_v_path},
-                "mavlink": {"companion": f"serial:{rig.mavlink_path}:921600", **rig.stub.describe()},
-                "alpha_deg": sc.navigator.alpha_deg,
-            }), flush=True)
-            rig.loop.run(stop=lambda: stop)
-        finally:
-            rig.close()
-            rec.finish()
-    return 0
+class DeviceGate:
+    """Whether the navigator has its devices running: both streams and the autopilot link. A
+    navigator that has not opened the vertical scanner within VERTICAL_GRACE_S of wall time is
+    taken not to use it (only its start then depends on this machine's speed)."""
+
+    def __init__(self, loop: EventLoop, lidar_h: ScipDevice, lidar_v: ScipDevice, stub: PixhawkStub,
+                 timeout_s: float, wall: Callable[[], float] = time.monotonic) -> None:
+        self.loop = loop
+        self.lidar_h, self.lidar_v, self.stub = lidar_h, lidar_v, stub
+        self.timeout_s = timeout_s
+        self._wall = wall
+        self._wall0: float | None = None
+
+    def _scanner_ready(self, dev: ScipDevice, required: bool) -> bool:
+        if dev.streaming or not dev.port.is_open:
+            return True  # streaming, or unplugged by a fault (its time must run)
+        if dev.error_code is not None or dev.stalled_until > dev.clock.now:
+            return True  # a fault keeps it from streaming; holding time would never end it
+        return not required and dev.port.connects == 0
+
+    def ready(self) -> bool:
+        if self._wall0 is None:
+            self._wall0 = self._wall()
+        v_required = self._wall() - self._wall0 < VERTICAL_GRACE_S
+        return (self._scanner_ready(self.lidar_h, True)
+                and self._scanner_ready(self.lidar_v, v_required)
+                and self.stub.links[0].link.port.connected)
+
+    def hold_until_ready(self) -> None:
+        """Lockstep: while the navigator sets up (or re-opens) a device, simulated time waits for
+        it, so a run does not depend on how fast the navigator starts on this machine."""
+        if self.loop.mode == "lockstep" and not self.loop.holding and not self.ready():
+            self.loop.hold(self.ready, self.timeout_s, "navigator setting up its devices")
+
+    def navigator_connected(self) -> bool:
+        return self.lidar_h.port.connects > 0 or self.stub.links[0].link.port.connects > 0

@@ -2,20 +2,15 @@
 
 World is ENU (DESIGN.md section 4). The navigator's map frame (CONTRACT.md) has its origin at
 the start position on the floor and its x axis along the multiple of alpha nearest to the initial
-heading: yaw0_grid = alpha * round(yaw0 / alpha). `mission_to_map_toml` writes the contract's
-mission file with the scenario's world waypoints expressed in that frame.
+heading: yaw0_grid = alpha * round(yaw0 / alpha). Pure geometry: nothing here knows a scenario.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 import numpy as np
-
-if TYPE_CHECKING:
-    from harness.scenario import Scenario
 
 
 def rpy_matrices(roll: np.ndarray, pitch: np.ndarray, yaw: np.ndarray) -> np.ndarray:
@@ -108,45 +103,7 @@ def wrap_pi(a: np.ndarray | float) -> np.ndarray | float:
     return float(w) if np.ndim(w) == 0 else w
 
 
-def scenario_map_frame(scenario: Scenario) -> MapFrame:
-    """The map frame of `scenario`'s start pose and alpha."""
-    s = scenario.start
-    return MapFrame.from_start(s.x, s.y, scenario.world.floor_m, math.radians(s.yaw_deg),
-                               scenario.navigator.alpha_deg)
-
-
-def mission_path_map(scenario: Scenario) -> np.ndarray:
-    """The mission as the judge follows it, in the map frame: the start on the floor, the
-    take-off point above it, then each waypoint; shape (M, 3)."""
-    frame = scenario_map_frame(scenario)
-    m = scenario.mission
-    wps = [frame.world_to_map(np.array([w.x, w.y, w.z])) for w in m.waypoints]
-    return np.vstack([[0.0, 0.0, 0.0], [0.0, 0.0, m.takeoff_height_m], *wps])
-
-
-def mission_to_map_toml(scenario: Scenario) -> str:
-    """The CONTRACT.md mission file for `scenario`, waypoints converted into the map frame."""
-    frame = scenario_map_frame(scenario)
-    m = scenario.mission
-    lines = [
-        f"# mission for scenario {scenario.name!r}, map frame (CONTRACT.md)",
-        f"# map origin at world ({frame.x0:g}, {frame.y0:g}, {frame.z0:g}), "
-        f"x axis at world yaw {math.degrees(frame.yaw_rad):g} deg",
-        f"takeoff_height_m = {_num(m.takeoff_height_m)}",
-        f"climb_speed_mps = {_num(m.climb_speed_mps)}",
-        f"land_speed_mps = {_num(m.land_speed_mps)}",
-    ]
-    for wp in m.waypoints:
-        x, y, z = frame.world_to_map(np.array([wp.x, wp.y, wp.z]))
-        yaw = math.degrees(frame.yaw_world_to_map(math.radians(wp.yaw_deg)))
-        lines += ["", "[[waypoint]]", f"x = {_num(x)}", f"y = {_num(y)}", f"z = {_num(z)}",
-                  f"yaw_deg = {_num(yaw)}", f"speed_mps = {_num(wp.speed_mps)}",
-                  f"hold_s = {_num(wp.hold_s)}"]
-    return "\n".join(lines) + "\n"
-
-
-def _num(v: float) -> str:
-    v = round(float(v), 6)
-    if v == 0:
-        v = 0.0
-    return repr(v)
+def vpe_to_map(x: float, y: float, z: float, yaw: float) -> tuple[float, float, float, float]:
+    """A VISION_POSITION_ESTIMATE's pose (the map frame as NED-style axes at the MAVLink
+    boundary, CONTRACT.md) back in the map frame: x, -y, -z, -yaw."""
+    return x, -y, -z, -yaw

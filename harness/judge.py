@@ -5,11 +5,13 @@ numbers and lines, the report writes them down."""
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
 from harness import metrics as m
+from harness.criteria import BY_NAME
 from harness.trajectory import Trajectory
 
 
@@ -110,54 +112,22 @@ def compute_metrics(ev: Evidence) -> dict:
     return out
 
 
-# Criterion name -> (metric key, comparison). Bounds come from the scenario's [criteria].
-_UPPER = {
-    "ate_rmse_m": "ate_rmse_m",
-    "ate_max_m": "ate_max_m",
-    "heading_rmse_deg": "heading_rmse_deg",
-    "heading_max_deg": "heading_max_deg",
-    "height_rmse_m": "height_rmse_m",
-    "tracking_rmse_m": "tracking_rmse_m",
-    "tracking_max_m": "tracking_max_m",
-    "max_stalls": "stalls",
-}
-
-
-def judge(ev: Evidence, criteria: dict) -> Verdict:
+def judge(ev: Evidence, criteria: Mapping[str, float | int | bool]) -> Verdict:
+    """The verdict on `criteria` (name -> bound or flag, as `Criteria.judged()` gives them)."""
     met = compute_metrics(ev)
     lines: list[Line] = []
     for name, bound in criteria.items():
-        if name in _UPPER:
-            value = met[_UPPER[name]]
-            ok = bool(value <= bound)
-            lines.append(Line(name, round(float(value), 4), f"<= {bound}", ok))
-        elif name == "no_collision" and bound:
-            hits = met["collisions"]
-            what = "; ".join(f"{c.get('what')} at t={c.get('t', 0):.2f}s" for c in hits)
-            lines.append(Line(name, len(hits), "== 0", not hits, what))
-        elif name == "must_land" and bound:
-            ok = bool(met["landed"] and met["disarmed"])
-            lines.append(Line(name, f"landed={met['landed']} disarmed={met['disarmed']}", "both", ok))
-        elif name == "must_complete" and bound:
-            n, total = met["waypoints_reached"], met["waypoints_total"]
-            lines.append(Line(name, f"{n}/{total}", f"{total}/{total}", n == total))
-        elif name == "no_aliasing" and bound:
-            a = met["aliasing"]
-            detail = "" if a is None else f"heading off by {a['multiple_of_alpha']} x alpha from t={a['t_s']:.2f}s"
-            lines.append(Line(name, "none" if a is None else "aliased", "none", a is None, detail))
-        elif name == "expect_aliasing" and bound:
-            a = met["aliasing"]
-            detail = "" if a is None else f"heading off by {a['multiple_of_alpha']} x alpha from t={a['t_s']:.2f}s"
-            lines.append(Line(name, "none" if a is None else "aliased", "aliased", a is not None, detail))
-        elif name in ("no_collision", "must_land", "must_complete", "no_aliasing", "expect_aliasing"):
-            continue  # a false flag asks for nothing
-        else:
+        c = BY_NAME.get(name)
+        if c is None or c.kind == "setting":
             raise KeyError(f"unknown criterion {name!r}")
+        if c.kind == "upper":
+            value = met[c.metric]
+            lines.append(Line(name, round(float(value), 4), f"<= {bound}", bool(value <= bound)))
+        elif bound:
+            measured, bound_text, ok, detail = c.check(met)
+            lines.append(Line(name, measured, bound_text, ok, detail))
     if ev.nav_exit not in (None, 0):
         lines.append(Line("navigator_exit", ev.nav_exit, "== 0", False, ev.end_reason))
     if len(ev.estimate) == 0:
         lines.append(Line("estimates", 0, "> 0", False, "the navigator sent no VISION_POSITION_ESTIMATE"))
     return Verdict(lines, met)
-
-
-KNOWN_CRITERIA = set(_UPPER) | {"no_collision", "must_land", "must_complete", "no_aliasing", "expect_aliasing"}

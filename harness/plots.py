@@ -8,7 +8,6 @@ from pathlib import Path
 
 import numpy as np
 
-from harness.frames import scenario_map_frame
 from harness.judge import Evidence
 from harness.render import render_world
 from harness.scenario import Scenario
@@ -16,7 +15,7 @@ from harness.scenario import Scenario
 
 def write_run_png(sc: Scenario, ev: Evidence, scan_points_map: np.ndarray | None, path: Path) -> Path:
     """`scan_points_map`: reconstructed map points in the navigator's map frame (M, 2 or 3)."""
-    frame = scenario_map_frame(sc)
+    frame = sc.map_frame
     paths: dict[str, np.ndarray] = {}
     if len(ev.truth):
         paths["true path"] = frame.map_to_world(ev.truth.xyz)[:, :2]

@@ -1,18 +1,28 @@
-"""`hil preflight`: the acceptance battery a team runs on the exact build it will fly.
+"""The acceptance battery a team runs on the exact build it will fly.
 
 The battery is a TOML list (`fixtures/preflight.toml`): every fixture scenario at least once,
-optionally with a different seed or mode. One table, one exit status.
+optionally with a different seed or mode. Every scenario is validated before any flies.
 """
 
 from __future__ import annotations
 
 import tomllib
+from dataclasses import dataclass
 from pathlib import Path
 
-from harness.run import REPO, RunOptions, find_scenario, run_scenario
+from harness.fixtures import REPO, find_scenario
+from harness.run import RunOptions, RunResult, run_scenario
 from harness.scenario import ScenarioError
 
 DEFAULT_BATTERY = REPO / "fixtures" / "preflight.toml"
+RUN_KEYS = ("scenario", "seed", "mode")
+
+
+@dataclass
+class BatteryRun:
+    scenario: str
+    seed: int
+    result: RunResult
 
 
 def load_battery(path: Path) -> list[dict]:
@@ -26,28 +36,21 @@ def load_battery(path: Path) -> list[dict]:
     for i, r in enumerate(runs):
         if not isinstance(r, dict) or "scenario" not in r:
             raise ScenarioError(f"{path}: run[{i}]: missing key `scenario`")
-        unknown = set(r) - {"scenario", "seed", "mode"}
+        unknown = set(r) - set(RUN_KEYS)
         if unknown:
-            raise ScenarioError(f"{path}: run[{i}]: unknown key {sorted(unknown)[0]!r}; expected scenario, seed, mode")
+            raise ScenarioError(f"{path}: run[{i}]: unknown key {sorted(unknown)[0]!r}; expected {', '.join(RUN_KEYS)}")
     return runs
 
 
-def run_preflight(nav: str | None, battery: str | None, out: Path | None) -> int:
-    path = Path(battery) if battery else DEFAULT_BATTERY
+def run_battery(nav: str | None, battery: Path | None, out: Path | None) -> list[BatteryRun]:
+    path = battery or DEFAULT_BATTERY
     runs = load_battery(path)
     scenarios = [find_scenario(r["scenario"]) for r in runs]  # all validated before any flies
     out = out or REPO / "runs" / "preflight"
-    rows = []
+    done = []
     for r, sc in zip(runs, scenarios, strict=True):
+        seed = r.get("seed", sc.seed)
         res = run_scenario(sc, RunOptions(nav=nav, seed=r.get("seed"), mode=r.get("mode"),
-                                          out=out / f"{sc.name}-{r.get('seed', sc.seed)}", quiet=True))
-        failed = ", ".join(x.criterion for x in res.verdict.failures())
-        rows.append((sc.name, str(r.get("seed", sc.seed)), "PASS" if res.passed else "FAIL",
-                     f"{res.metrics.get('ate_rmse_m', float('inf')):.3f}", failed or "-", str(res.out)))
-    head = ("scenario", "seed", "result", "ate_rmse_m", "failed criteria", "output")
-    widths = [max(len(x[i]) for x in [head, *rows]) for i in range(len(head))]
-    for row in [head, *rows]:
-        print("  ".join(c.ljust(w) for c, w in zip(row, widths, strict=True)))
-    passed = all(r[2] == "PASS" for r in rows)
-    print(f"preflight: {'PASS' if passed else 'FAIL'} ({sum(r[2] == 'PASS' for r in rows)}/{len(rows)})")
-    return 0 if passed else 1
+                                          out=out / f"{sc.name}-{seed}", quiet=True))
+        done.append(BatteryRun(sc.name, seed, res))
+    return done

@@ -18,7 +18,8 @@ def pytest_addoption(parser: pytest.Parser) -> None:
 @pytest.fixture
 def hil_run(request: pytest.FixtureRequest, tmp_path: Path) -> Callable[..., object]:
     """Run a scenario (a name in fixtures/scenarios or a path) and return its RunResult."""
-    from harness.run import RunOptions, find_scenario, run_scenario
+    from harness.fixtures import find_scenario
+    from harness.run import RunOptions, run_scenario
 
     def run(scenario: str, **overrides: object) -> object:
         opts = RunOptions(

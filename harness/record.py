@@ -8,13 +8,14 @@ and UDP link (schemaless, `application/octet-stream`), which is what `hil replay
 
 Log times are simulated time in nanoseconds: a run is deterministic and so is its recording.
 `finish()` is idempotent and called from the run's cleanup, so the file is finalized even when
-the run fails or is interrupted.
+the run fails or is interrupted. `read_run` reads one back (replay, report rebuild, tests).
 """
 
 from __future__ import annotations
 
 import json
 import math
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from foxglove_schemas_protobuf.Color_pb2 import Color
@@ -28,10 +29,19 @@ from foxglove_schemas_protobuf.Quaternion_pb2 import Quaternion
 from foxglove_schemas_protobuf.SceneEntity_pb2 import SceneEntity
 from foxglove_schemas_protobuf.SceneUpdate_pb2 import SceneUpdate
 from foxglove_schemas_protobuf.Vector3_pb2 import Vector3
+from mcap.reader import make_reader
 from mcap.writer import CompressionType, Writer
 from mcap_protobuf.schema import register_schema
 
 RAW_ENCODING = "application/octet-stream"
+# The topics a run writes (and `read_run` reads back).
+TRUTH = "/truth/pose"
+ESTIMATE = "/estimate/pose"
+VERDICT = "/verdict"
+FAULTS = "/faults"
+EVENTS = "/events"
+SETPOINT = "/setpoint"
+RAW_PREFIX = "/raw/"  # /raw/<link>/<rx|tx>
 
 
 def ns(t: float) -> int:
@@ -182,3 +192,62 @@ class Recorder:
 
     def __exit__(self, *exc: object) -> None:
         self.finish()
+
+
+@dataclass(frozen=True)
+class RawChunk:
+    """Bytes on one link in one direction ("rx" into the device, "tx" out of it)."""
+
+    sequence: int  # one sequence across every link: the recorded interleaving
+    link: str
+    direction: str
+    data: bytes
+    t: float
+
+
+@dataclass
+class RunRecord:
+    """What `read_run` gives back: metadata, raw link bytes in recorded order, the poses (world
+    frame, time order, one per time stamp), the verdict and the faults that fired."""
+
+    metadata: dict[str, dict[str, str]]
+    raw: list[RawChunk] = field(default_factory=list)
+    poses: dict[str, list[tuple[float, float, float, float, float]]] = field(default_factory=dict)
+    verdict: dict | None = None
+    faults: list[tuple[float, dict]] = field(default_factory=list)
+
+    def link_bytes(self) -> dict[str, bytes]:
+        """Every link's bytes each way, concatenated: "lidar_h/rx" -> bytes."""
+        out: dict[str, bytearray] = {}
+        for c in self.raw:
+            out.setdefault(f"{c.link}/{c.direction}", bytearray()).extend(c.data)
+        return {k: bytes(v) for k, v in out.items()}
+
+
+def _yaw(q: Quaternion) -> float:
+    return math.atan2(2 * (q.w * q.z + q.x * q.y), 1 - 2 * (q.y * q.y + q.z * q.z))
+
+
+def read_run(path: str | Path) -> RunRecord:
+    """A run's recording read back."""
+    with open(path, "rb") as f:
+        reader = make_reader(f)
+        rec = RunRecord({m.name: dict(m.metadata) for m in reader.iter_metadata()},
+                        poses={TRUTH: [], ESTIMATE: []})
+        for _schema, channel, msg in reader.iter_messages():
+            topic = channel.topic
+            if topic.startswith(RAW_PREFIX):
+                _, _, link, direction = topic.split("/")
+                rec.raw.append(RawChunk(msg.sequence, link, direction, msg.data, msg.log_time / 1e9))
+            elif topic in rec.poses:
+                p = PoseInFrame.FromString(msg.data)
+                rec.poses[topic].append((msg.log_time / 1e9, p.pose.position.x, p.pose.position.y,
+                                         p.pose.position.z, _yaw(p.pose.orientation)))
+            elif topic == VERDICT:
+                rec.verdict = json.loads(msg.data)
+            elif topic == FAULTS:
+                rec.faults.append((msg.log_time / 1e9, json.loads(msg.data)))
+    rec.raw.sort(key=lambda c: c.sequence)
+    for topic, rows in rec.poses.items():
+        rec.poses[topic] = sorted(dict((r[0], r) for r in rows).values())  # time order, no repeats
+    return rec

@@ -1,5 +1,5 @@
-"""`hil replay RUN.mcap`: re-feed a recording's device bytes to a navigator, in the recorded order,
-and check that what the navigator sends back is byte for byte what it sent in the run.
+"""Re-feeding a recording's device bytes to a navigator, in the recorded order, to check that
+what the navigator sends back is byte for byte what it sent in the run.
 
 Order is the recording's: bytes the devices sent are written to fresh ptys; before each chunk
 that followed something the navigator sent, the replay waits until the navigator has sent that
@@ -10,102 +10,101 @@ not, and the first differing byte is reported.
 
 from __future__ import annotations
 
-import sys
 import tempfile
 import time
 from collections import defaultdict
+from collections.abc import Callable
+from dataclasses import dataclass, field
 from pathlib import Path
-
-from mcap.reader import make_reader
 
 from emulators.loop import EventLoop
 from emulators.pty import PtyPort
-from harness.process import NavProcess, expand
-from harness.run import DEFAULT_NAV
+from harness.devices import LINK_FILES
+from harness.fixtures import DEFAULT_NAV
+from harness.record import RunRecord
+from harness.session import Session
 
-LINK_FILES = {"lidar_h": "ttyACM0", "lidar_v": "ttyACM1", "mavlink": "ttyS1"}
 WAIT_S = 10.0
 
 
-def read_recording(path: Path) -> tuple[dict[str, dict[str, str]], list[tuple[int, str, str, bytes]]]:
-    """Metadata and the raw chunks (sequence, link, direction, bytes) in recorded order."""
-    chunks = []
-    with open(path, "rb") as f:
-        reader = make_reader(f)
-        meta = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
-        for _schema, channel, message in reader.iter_messages(topics=None):
-            if not channel.topic.startswith("/raw/"):
-                continue
-            _, _, link, direction = channel.topic.split("/")
-            chunks.append((message.sequence, link, direction, message.data))
-    chunks.sort(key=lambda c: c[0])
-    return meta, chunks
+@dataclass
+class ReplayOutcome:
+    """Per link, the first byte where the navigator's answer differs (none: identical)."""
+
+    expected_bytes: int
+    links: int
+    differences: dict[str, str] = field(default_factory=dict)
+
+    @property
+    def identical(self) -> bool:
+        return not self.differences
 
 
-def replay(recording: Path, nav: str | None) -> int:
-    meta, chunks = read_recording(recording)
-    if not chunks:
-        print(f"hil replay: {recording} holds no raw device bytes", file=sys.stderr)
-        return 2
-    navmeta = meta.get("navigator", {})
+def replay_bytes(rec: RunRecord, nav: str | None) -> ReplayOutcome:
+    """Feed `rec`'s device bytes to the navigator (the recorded template by default)."""
+    navmeta = rec.metadata.get("navigator", {})
     expected: dict[str, bytearray] = defaultdict(bytearray)
-    for _, link, d, data in chunks:
-        if d == "rx":
-            expected[link] += data
+    for c in rec.raw:
+        if c.direction == "rx":
+            expected[c.link] += c.data
     got: dict[str, bytearray] = defaultdict(bytearray)
     loop = EventLoop(mode="lockstep")
     with tempfile.TemporaryDirectory(prefix="hil-replay-") as tmp:
-        tmpd = Path(tmp)
-        ports = {}
-        for link, fname in LINK_FILES.items():
-            port = PtyPort(tmpd / fname, out_limit=1 << 24,
-                           on_bytes=lambda b, t, link=link: got[link].extend(b))
-            ports[link] = port
-            loop.add(port)
-        mission = tmpd / "mission.toml"
-        mission.write_text(navmeta.get("mission", ""))
-        workdir = tmpd / "nav"
+        workdir = Path(tmp) / "nav"
         workdir.mkdir()
-        values = {"lidar_h": ports["lidar_h"].path, "lidar_v": ports["lidar_v"].path,
-                  "mavlink": f"serial:{ports['mavlink'].path}:921600", "mission": str(mission),
-                  "alpha": navmeta.get("alpha", "90"), "rate": navmeta.get("rate", "40"),
-                  "workdir": str(workdir)}
-        proc = NavProcess(expand(nav or navmeta.get("template") or DEFAULT_NAV, values), {}, workdir)
-        proc.start()
-        need: dict[str, int] = defaultdict(int)
-        problem = ""
+        session = Session(workdir, link_prefix="hil-replay-links-")
+        ports: dict[str, PtyPort] = {}
         try:
-            for _, link, d, data in chunks:
-                if d == "rx":
-                    need[link] += len(data)
-                    continue
-                # Before writing, the navigator must have said everything it said before this.
-                deadline = time.monotonic() + WAIT_S
-                while any(len(got[k]) < n for k, n in need.items()):
-                    if proc.poll() is not None or time.monotonic() > deadline:
-                        break
-                    loop.run_once()
-                port = ports[link]
-                while not port.connected and time.monotonic() < deadline and proc.poll() is None:
-                    loop.run_once()
-                port.write(data, 0.0)
-                while port.queued_bytes:
-                    loop.run_once()
-            deadline = time.monotonic() + 2.0
-            while time.monotonic() < deadline and any(len(got[k]) < len(v) for k, v in expected.items()):
-                loop.run_once()
+            for link, fname in LINK_FILES.items():
+                port = PtyPort(session.link_dir / fname, out_limit=1 << 24,
+                               on_bytes=lambda b, t, link=link: got[link].extend(b))
+                ports[link] = port
+                loop.add(port)
+            mission = Path(tmp) / "mission.toml"
+            mission.write_text(navmeta.get("mission", ""))
+            values = {"lidar_h": str(ports["lidar_h"].path), "lidar_v": str(ports["lidar_v"].path),
+                      "mavlink": f"serial:{ports['mavlink'].path}:921600", "mission": str(mission),
+                      "alpha": navmeta.get("alpha", "90"), "rate": navmeta.get("rate", "40")}
+            proc = session.start(nav or navmeta.get("template") or DEFAULT_NAV, values)
+            _feed(rec, loop, ports, got, proc.poll)
         finally:
-            proc.stop()
+            session.close()
             for p in ports.values():
                 p.close()
+    outcome = ReplayOutcome(sum(len(v) for v in expected.values()), len(expected))
     for link, want in expected.items():
         have = bytes(got[link])
         if have[: len(want)] != bytes(want):
-            i = next((k for k in range(min(len(have), len(want))) if have[k] != want[k]), min(len(have), len(want)))
-            problem += f"\n  {link}: differs at byte {i} of {len(want)} (got {len(have)} bytes)"
-    if problem:
-        print(f"replay of {recording}: NOT identical{problem}")
-        return 1
-    total = sum(len(v) for v in expected.values())
-    print(f"replay of {recording}: identical ({total} navigator bytes on {len(expected)} links)")
-    return 0
+            n = min(len(have), len(want))
+            i = next((k for k in range(n) if have[k] != want[k]), n)
+            outcome.differences[link] = f"differs at byte {i} of {len(want)} (got {len(have)} bytes)"
+    return outcome
+
+
+def _feed(rec: RunRecord, loop: EventLoop, ports: dict[str, PtyPort], got: dict[str, bytearray],
+          exited: Callable[[], int | None]) -> None:
+    need: dict[str, int] = defaultdict(int)
+    expected_total: dict[str, int] = defaultdict(int)
+    for c in rec.raw:
+        if c.direction == "rx":
+            expected_total[c.link] += len(c.data)
+    for c in rec.raw:
+        if c.direction == "rx":
+            need[c.link] += len(c.data)
+            continue
+        # Before writing, the navigator must have said everything it said before this.
+        deadline = time.monotonic() + WAIT_S
+        while any(len(got[k]) < n for k, n in need.items()):
+            if exited() is not None or time.monotonic() > deadline:
+                break
+            loop.run_once()
+        port = ports[c.link]
+        while not port.connected and time.monotonic() < deadline and exited() is None:
+            loop.run_once()
+        port.write(c.data, 0.0)
+        while port.queued_bytes:
+            loop.run_once()
+    deadline = time.monotonic() + 2.0
+    while time.monotonic() < deadline and any(len(got[k]) < n for k, n in expected_total.items()):
+        loop.run_once()
+

@@ -8,7 +8,6 @@ collisions, and at the end hands the judge its evidence. It knows nothing of pro
 from __future__ import annotations
 
 import math
-import time
 from pathlib import Path
 
 import numpy as np
@@ -18,23 +17,25 @@ from emulators.loop import EventLoop, Periodic, SimClock
 from emulators.pixhawk.stub import PixhawkStub
 from emulators.pixhawk.vehicle import AirframeParams, Vehicle
 from emulators.scip.device import ScipDevice
-from harness.faults import FaultSchedule
-from harness.frames import mission_path_map, scenario_map_frame
+from harness.devices import DeviceGate, ScannerSpec, scanner_pair
+from harness.faults import FaultSchedule, FaultTargets, ScannerTarget
+from harness.frames import vpe_to_map
 from harness.impair import ImpairedView, LinkImpairment
 from harness.judge import Evidence
+from harness.mission import mission_path_map
 from harness.pilot import Pilot
 from harness.raycast import ScannerView
 from harness.record import Recorder
 from harness.scenario import Scenario
+from harness.session import ESTIMATE_ONLY_DONE, End
 from harness.trajectory import Trajectory
+from harness.world.collision import collision
 
 TRUTH_RATE_HZ = 50.0
 # Landing on the floor faster than this is a crash, slower is a landing.
 CRASH_SINK_MPS = 1.5
 # The reconstructed map keeps every n-th scan and every m-th beam (the picture, not the score).
 MAP_SCAN_EVERY, MAP_BEAM_EVERY = 8, 3
-# Wall seconds the lockstep start waits for a navigator to open the vertical scanner.
-VERTICAL_GRACE_S = 3.0
 
 
 def _seed(base: int, name: str) -> int:
@@ -58,7 +59,7 @@ class Rig:
     ) -> None:
         self.sc = sc
         self.rec = recorder
-        self.frame = scenario_map_frame(sc)
+        self.frame = sc.map_frame
         self.alpha = math.radians(sc.navigator.alpha_deg)
         self.stall_timeout_s = stall_timeout_s
         self.clock = SimClock()
@@ -72,13 +73,11 @@ class Rig:
         self.est_rows: list[tuple[float, float, float, float, float]] = []
         self.flight_start: float | None = None
         self._answers = 0
-        self._answers_seen = 0
         self._setpoints = 0
         self._scan_count = 0
         self._last_scan_xy: np.ndarray | None = None
         self._map_points: list[np.ndarray] = []
         self._closed = False
-        self._gate_wall0: float | None = None
         self._scan_time: float | None = None
 
         a = sc.airframe
@@ -123,33 +122,22 @@ class Rig:
         self.link_impairment = LinkImpairment(self.stub.links[0].link, np.random.default_rng(_seed(seed, "link")))
         self.link_impairment.wrap_rx()
         self.loop.add(self.link_impairment)
-        self.lidar_h = ScipDevice(
-            sc.devices.lidar_h.model,
-            self.clock,
-            link=link_dir / "ttyACM0",
-            source=self.view_h,
-            seed=_seed(seed, "lidar_h"),
-            on_scan_written=self._on_scan_h,
-            instant=self.lockstep,
-        )
-        self.lidar_v = ScipDevice(
-            sc.devices.lidar_v.model,
-            self.clock,
-            link=link_dir / "ttyACM1",
-            source=self.view_v,
-            seed=_seed(seed, "lidar_v"),
-            on_scan_written=self._on_scan_v,
-            instant=self.lockstep,
-        )
+        self.lidar_h, self.lidar_v = scanner_pair(
+            self.loop, self.clock, link_dir,
+            ScannerSpec(sc.devices.lidar_h.model, self.view_h, self._on_scan_h, _seed(seed, "lidar_h")),
+            ScannerSpec(sc.devices.lidar_v.model, self.view_v, self._on_scan_v, _seed(seed, "lidar_v")),
+            instant=self.lockstep)
         self.lidar_h.port.tap = lambda d, b, t: self.rec.raw("lidar_h", d, t, b)
         self.lidar_v.port.tap = lambda d, b, t: self.rec.raw("lidar_v", d, t, b)
-        # The vertical scanner before the horizontal one: at a shared instant its scan is written
-        # first, so when the navigator has a horizontal scan complete, everything older is there.
-        self.loop.add(self.lidar_v)
-        self.loop.add(self.lidar_h)
         self.lidar_h_path = str(self.lidar_h.port.path)
         self.lidar_v_path = str(self.lidar_v.port.path)
-        self.faults = FaultSchedule(sc.faults, self, seed)
+        targets = FaultTargets(
+            scanners={"lidar_h": ScannerTarget(self.lidar_h.faults, self.view_h),
+                      "lidar_v": ScannerTarget(self.lidar_v.faults, self.view_v)},
+            world=sc.world, link=self.link_impairment, autopilot=self.stub, vehicle=self.vehicle)
+        self._gate = DeviceGate(self.loop, self.lidar_h, self.lidar_v, self.stub, stall_timeout_s * 4)
+        self.faults = FaultSchedule(sc.faults, targets, lambda t, e: self.rec.json("/faults", t, e),
+                                    str(sc.path))
         self.loop.add(self.faults)
         self.loop.add(Periodic(1.0 / TRUTH_RATE_HZ, self._sample))
         self._record_world()
@@ -158,7 +146,7 @@ class Rig:
 
     def _collision(self, pos: np.ndarray) -> str | None:
         a = self.sc.airframe
-        hit = self.sc.world.collision(pos, a.collision_radius_m, a.collision_height_m)
+        hit = collision(self.sc.world, pos, a.collision_radius_m, a.collision_height_m)
         if hit is None:
             return None
         if hit.kind == "floor" and self.vehicle.state.vel[2] > -CRASH_SINK_MPS:
@@ -174,8 +162,7 @@ class Rig:
     def _on_nav_message(self, msg: mavlink.MAVLink_message, now: float) -> None:
         kind = msg.get_type()
         if kind == "VISION_POSITION_ESTIMATE":
-            # NED-style map frame at the MAVLink boundary (CONTRACT.md): back to the map frame.
-            x, y, z, yaw = msg.x, -msg.y, -msg.z, -msg.yaw
+            x, y, z, yaw = vpe_to_map(msg.x, msg.y, msg.z, msg.yaw)
             # Stamped with the time of the scan it answers (the latest one written).
             self.est_rows.append((self._scan_time if self._scan_time is not None else now, x, y, z, yaw))
             self._answers += 1
@@ -276,39 +263,28 @@ class Rig:
 
     # --- what the run loop asks --------------------------------------------------------------------
 
-    def _scanner_ready(self, dev: ScipDevice, required: bool) -> bool:
-        if dev.streaming or not dev.port.is_open:
-            return True  # streaming, or unplugged by a fault (its time must run)
-        if dev.error_code is not None or dev.stalled_until > self.clock.now:
-            return True  # a fault keeps it from streaming; holding time would never end it
-        return not required and dev.port.connects == 0
-
-    def devices_ready(self) -> bool:
-        """Whether the navigator has its devices running: both streams and the autopilot link.
-        A navigator that has not opened the vertical scanner within VERTICAL_GRACE_S of wall time
-        is taken not to use it (only its start then depends on this machine's speed)."""
-        if self._gate_wall0 is None:
-            self._gate_wall0 = time.monotonic()
-        v_required = time.monotonic() - self._gate_wall0 < VERTICAL_GRACE_S
-        return (
-            self._scanner_ready(self.lidar_h, True)
-            and self._scanner_ready(self.lidar_v, v_required)
-            and self.stub.links[0].link.port.connected
-        )
-
     def gate(self) -> None:
-        """Lockstep: while the navigator sets up (or re-opens) a device, simulated time waits for
-        it, so a run does not depend on how fast the navigator starts on this machine."""
-        if self.lockstep and not self.loop.holding and not self.devices_ready():
-            self.loop.hold(self.devices_ready, self.stall_timeout_s * 4, "navigator setting up its devices")
+        self._gate.hold_until_ready()
 
-    def answers_changed(self) -> bool:
-        changed = self._answers != self._answers_seen
-        self._answers_seen = self._answers
-        return changed
+    def answers(self) -> int:
+        return self._answers
+
+    def link_values(self) -> dict[str, str]:
+        """The template values of the devices' links (docs/CONTRACT.md)."""
+        return {"lidar_h": self.lidar_h_path, "lidar_v": self.lidar_v_path,
+                "mavlink": f"serial:{self.mavlink_path}:921600"}
+
+    def ended(self, now: float) -> End | None:
+        if self.crash is not None:
+            return End.crash(self.crash["what"], self.crash["t"])
+        if now >= self.sc.time_limit_s:
+            return End.time_limit(self.sc.time_limit_s)
+        if self.pilot is not None and self.pilot.done:
+            return ESTIMATE_ONLY_DONE
+        return None
 
     def navigator_connected(self) -> bool:
-        return self.lidar_h.port.connects > 0 or self.stub.links[0].link.port.connects > 0
+        return self._gate.navigator_connected()
 
     def mission_done(self) -> bool:
         if self.pilot is not None:

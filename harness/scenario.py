@@ -60,10 +60,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 from typing import Any
 
-from harness.frames import MOUNT_H, MOUNT_V, Mount
+from harness.criteria import TABLE as CRITERIA_TABLE
+from harness.criteria import Criteria
+from harness.frames import MOUNT_H, MOUNT_V, MapFrame, Mount
+from harness.world.collision import collision
 from harness.world.floorplan import load_world
 from harness.world.model import World
 from harness.world.tomlread import Table, load_toml
@@ -124,9 +128,7 @@ class Airframe:
     tilt_time_constant_s: float = 0.15
     tilt_limit_deg: float = 25.0
     yaw_rate_limit_deg_s: float = 90.0
-    vertical_lag_s: float = 0.3
     drag_per_s: float = 0.3  # linear drag: acceleration = -drag_per_s * velocity
-    mass_kg: float = 1.5
 
 
 @dataclass(frozen=True)
@@ -169,26 +171,6 @@ class Navigator:
 
 
 @dataclass(frozen=True)
-class Criteria:
-    """Pass criteria; a bound left out is not checked."""
-
-    ate_rmse_m: float | None = None
-    ate_max_m: float | None = None
-    heading_rmse_deg: float | None = None
-    heading_max_deg: float | None = None
-    height_rmse_m: float | None = None
-    tracking_rmse_m: float | None = None
-    golden_tolerance_m: float | None = None
-    must_land: bool = True
-    no_collision: bool = True
-    max_stalls: int | None = None
-    must_complete: bool = False  # every waypoint reached, in order (within 0.5 m)
-    no_aliasing: bool = False  # no heading error sitting at a multiple of alpha
-    expect_aliasing: bool = False  # the opposite, for scenarios that probe the alpha/2 limit
-    may_abort: bool = False  # a fatal fault: the navigator may end non-zero once landed and disarmed
-
-
-@dataclass(frozen=True)
 class Spin:
     """A scripted yaw-rate profile: from each t_s on, yaw at yaw_rate_deg_s."""
 
@@ -224,6 +206,14 @@ class Scenario:
     faults: tuple[dict[str, Any], ...] = ()
     spin: Spin | None = None
     estimate_only: bool = False
+
+    @cached_property
+    def map_frame(self) -> MapFrame:
+        """The navigator's map frame (docs/CONTRACT.md): computed once, from the start pose on
+        the floor and alpha."""
+        s = self.start
+        return MapFrame.from_start(s.x, s.y, self.world.floor_m, math.radians(s.yaw_deg),
+                                   self.navigator.alpha_deg)
 
 
 def load_scenario(path: str | Path) -> Scenario:
@@ -272,7 +262,7 @@ def _load_world(top: Table, world_path: Path) -> World:
 
 def _check_start(top: Table, s: Scenario) -> None:
     a = s.airframe
-    hit = s.world.collision((s.start.x, s.start.y, s.world.floor_m), a.collision_radius_m,
+    hit = collision(s.world, (s.start.x, s.start.y, s.world.floor_m), a.collision_radius_m,
                             a.collision_height_m)
     if hit is not None:
         raise top.fail("start", f"the vehicle at ({s.start.x:g}, {s.start.y:g}) touches {hit}; "
@@ -321,9 +311,7 @@ def _airframe(t: Table) -> Airframe:
                                 max_value=60.0),
         yaw_rate_limit_deg_s=t.number("yaw_rate_limit_deg_s", d.yaw_rate_limit_deg_s,
                                       positive=True),
-        vertical_lag_s=t.number("vertical_lag_s", d.vertical_lag_s, positive=True),
         drag_per_s=t.number("drag_per_s", d.drag_per_s, min_value=0.0),
-        mass_kg=t.number("mass_kg", d.mass_kg, positive=True),
     )
     t.done()
     return a
@@ -360,22 +348,19 @@ def _navigator(t: Table) -> Navigator:
 
 
 def _criteria(t: Table) -> Criteria:
-    kw: dict[str, Any] = {}
-    for key in ("ate_rmse_m", "ate_max_m", "heading_rmse_deg", "heading_max_deg",
-                "height_rmse_m", "tracking_rmse_m", "golden_tolerance_m"):
-        kw[key] = t.number(key, None, positive=True)
-    kw["must_land"] = t.boolean("must_land", True)
-    kw["no_collision"] = t.boolean("no_collision", True)
-    kw["must_complete"] = t.boolean("must_complete", False)
-    kw["no_aliasing"] = t.boolean("no_aliasing", False)
-    kw["expect_aliasing"] = t.boolean("expect_aliasing", False)
-    kw["may_abort"] = t.boolean("may_abort", False)
-    stalls = t.get("max_stalls", int, None, "an integer >= 0")
-    if stalls is not None and stalls < 0:
-        raise t.fail("max_stalls", f"found {stalls}, expected an integer >= 0")
-    kw["max_stalls"] = stalls
+    given: dict[str, Any] = {}
+    for c in CRITERIA_TABLE:
+        if c.kind == "upper" and c.integer:
+            v = t.get(c.name, int, None, "an integer >= 0")
+            if v is not None and v < 0:
+                raise t.fail(c.name, f"found {v}, expected an integer >= 0")
+        elif c.kind == "upper" or c.default is None:
+            v = t.number(c.name, None, positive=True)
+        else:
+            v = t.boolean(c.name, bool(c.default))
+        given[c.name] = v
     t.done()
-    return Criteria(**kw)
+    return Criteria.of(given)
 
 
 def _fault(t: Table) -> dict[str, Any]:

@@ -17,8 +17,9 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 
+from harness.fixtures import find_scenario  # noqa: E402
 from harness.golden import GOLDEN_ROOT  # noqa: E402
-from harness.run import RunOptions, find_scenario, run_scenario  # noqa: E402
+from harness.run import RunOptions, run_scenario  # noqa: E402
 
 COMPARED_FILES = ("truth.tum", "estimate.tum")
 

@@ -10,7 +10,8 @@ import numpy as np
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 
-from harness.logs import LaserLog, LogError, ros
+from harness.logs import ros
+from harness.logs.model import LaserLog, LogError
 
 
 def read_bag(path: Path, topic: str | None = None) -> LaserLog:

@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from harness.logs import LaserLog, LogError, Scan
+from harness.logs.model import LaserLog, LogError, Scan
 
 LASER_KEYWORD = re.compile(r"^(FLASER|RLASER|ROBOTLASER\d+|RAWLASER\d+)$")
 # FLASER has no geometry fields: CARMEN assumes a 180 degree SICK sweep centred on the front,

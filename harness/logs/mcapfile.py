@@ -16,7 +16,8 @@ from mcap.exceptions import McapError
 from mcap.reader import make_reader
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
-from harness.logs import LaserLog, LogError, Scan, ros
+from harness.logs import ros
+from harness.logs.model import LaserLog, LogError, Scan
 
 # Our recordings' horizontal channel (harness/record.py), replayed by default when present.
 OWN_SCAN_TOPIC = "/lidar_h/scan"

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from harness.logs import LogError, Scan
+from harness.logs.model import LogError, Scan
 
 LASER_SCAN = "sensor_msgs/msg/LaserScan"
 ODOMETRY = "nav_msgs/msg/Odometry"

@@ -12,12 +12,8 @@ import enum
 import math
 from dataclasses import dataclass, field, replace
 from functools import cached_property
-from typing import TYPE_CHECKING
 
 import numpy as np
-
-if TYPE_CHECKING:
-    from harness.world.collision import Hit
 
 
 class WorldError(ValueError):
@@ -108,16 +104,6 @@ class World:
     ceiling_material: Material = Material.MATTE
     dark_max_range_m: float = 4.0
     source: str = field(default="<memory>", compare=False)
-
-    def collision(self, pos: np.ndarray | tuple[float, float, float], radius: float,
-                  height: float) -> Hit | None:
-        """What a vertical cylinder (bottom centre `pos`, `radius`, `height`) intersects, or None.
-
-        See `harness.world.collision.collision` for the exact rule.
-        """
-        from harness.world.collision import collision
-
-        return collision(self, pos, radius, height)
 
     def transformed(self, tx: float, ty: float, yaw_rad: float) -> World:
         """This world rotated by `yaw_rad` about the origin, then translated by (tx, ty)."""

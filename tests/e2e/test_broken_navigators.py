@@ -6,7 +6,8 @@ from pathlib import Path
 import pytest
 from mcap.reader import make_reader
 
-from harness.run import RunOptions, find_scenario, run_scenario
+from harness.fixtures import find_scenario
+from harness.run import RunOptions, run_scenario
 
 HOP = Path(__file__).parent / "data" / "hop.toml"
 

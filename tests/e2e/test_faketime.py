@@ -7,8 +7,9 @@ from pathlib import Path
 
 import pytest
 
-from harness.cli import UsageError
-from harness.run import RunOptions, find_scenario, run_scenario
+from harness.errors import UsageError
+from harness.fixtures import find_scenario
+from harness.run import RunOptions, run_scenario
 
 HOP = Path(__file__).parent / "data" / "hop.toml"
 pytestmark = pytest.mark.skipif(shutil.which("faketime") is None, reason="faketime not installed")

@@ -6,7 +6,8 @@ import pytest
 from mcap.reader import make_reader
 
 from harness.faults import CATALOGUE
-from harness.run import ORTHONAV, REPO, RunOptions, find_scenario, run_scenario
+from harness.fixtures import ORTHONAV, REPO, find_scenario
+from harness.run import RunOptions, run_scenario
 
 FAULTS = sorted((REPO / "fixtures" / "scenarios" / "faults").glob("*.toml"))
 pytestmark = [pytest.mark.e2e, pytest.mark.skipif(not ORTHONAV.exists(), reason="orthonav not built")]

@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 from harness import golden
-from harness.run import ORTHONAV, REPO, RunOptions, find_scenario, run_scenario
+from harness.fixtures import ORTHONAV, REPO, find_scenario
+from harness.run import RunOptions, run_scenario
 from harness.trajectory import Trajectory
 
 FIXTURES = sorted(p.stem for p in (REPO / "fixtures" / "scenarios").glob("*.toml"))

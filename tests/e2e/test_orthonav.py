@@ -7,7 +7,8 @@ from pathlib import Path
 import pytest
 from mcap.reader import make_reader
 
-from harness.run import ORTHONAV, RunOptions, find_scenario, run_scenario
+from harness.fixtures import ORTHONAV, find_scenario
+from harness.run import RunOptions, run_scenario
 
 HOP = Path(__file__).parent / "data" / "hop.toml"
 
@@ -62,13 +63,9 @@ def test_report_files(hop):
 
 
 def _device_bytes(mcap_path) -> dict[str, bytes]:
-    from harness.replay import read_recording
+    from harness.record import read_run
 
-    _, chunks = read_recording(mcap_path)
-    out: dict[str, bytearray] = {}
-    for _, link, direction, data in chunks:
-        out.setdefault(f"{link}/{direction}", bytearray()).extend(data)
-    return {k: bytes(v) for k, v in out.items()}
+    return read_run(mcap_path).link_bytes()
 
 
 def test_lockstep_runs_are_deterministic(hop, tmp_path):
@@ -83,7 +80,7 @@ def test_lockstep_runs_are_deterministic(hop, tmp_path):
 
 
 def test_replay_gives_identical_navigator_bytes(hop):
-    from harness.replay import replay
+    from harness.commands.replay import replay
 
     assert replay(hop.files["mcap"], nav=None) == 0
 
@@ -91,7 +88,7 @@ def test_replay_gives_identical_navigator_bytes(hop):
 def test_report_is_rebuilt_from_the_recording_alone(hop, tmp_path):
     import json
 
-    from harness.rebuild import rebuild_report
+    from harness.commands.report import rebuild_report
 
     assert rebuild_report(hop.files["mcap"], tmp_path) == 0
     rebuilt = json.loads((tmp_path / "metrics.json").read_text())["metrics"]

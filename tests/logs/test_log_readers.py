@@ -11,8 +11,9 @@ import numpy as np
 import pytest
 from log_recordings import ANGLE_INC, ANGLE_MIN, BEAMS, RATE_HZ, SimLog, write_bag
 
+from harness.commands.replay_log import replay_log
+from harness.logreplay.scanner import LogSource, pp_table, scanner_model
 from harness.logs import LaserLog, LogError, Scan, read_log
-from harness.replay_log import LogSource, pp_table, replay_log, scanner_model
 
 FORMATS = ["bag", "mcap", "mcap-ros1", "foxglove", "carmen"]
 

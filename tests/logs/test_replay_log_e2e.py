@@ -9,8 +9,8 @@ from pathlib import Path
 import pytest
 from log_recordings import SimLog, simulate_sick, write_carmen, write_flaser
 
-from harness.replay_log import replay_log
-from harness.run import ORTHONAV
+from harness.commands.replay_log import replay_log
+from harness.fixtures import ORTHONAV
 
 pytestmark = [
     pytest.mark.e2e,

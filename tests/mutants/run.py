@@ -19,7 +19,8 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(REPO))
 
-from harness.run import DEFAULT_NAV, ORTHONAV, RunOptions, find_scenario, run_scenario  # noqa: E402
+from harness.fixtures import DEFAULT_NAV, ORTHONAV, find_scenario  # noqa: E402
+from harness.run import RunOptions, run_scenario  # noqa: E402
 
 
 def scenarios_of(patch: Path) -> list[str]:

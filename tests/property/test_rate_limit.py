@@ -14,7 +14,8 @@ import pytest
 from hypothesis import HealthCheck, Phase, given, settings
 from hypothesis import strategies as st
 
-from harness.run import ORTHONAV, RunOptions, find_scenario, run_scenario
+from harness.fixtures import ORTHONAV, find_scenario
+from harness.run import RunOptions, run_scenario
 from harness.scenario import Spin
 
 SCENARIO = Path(__file__).parent / "data" / "spin_short.toml"

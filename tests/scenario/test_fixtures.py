@@ -8,10 +8,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from harness.frames import mission_to_map_toml
+from harness.mission import mission_to_map_toml
 from harness.render import render_scenario
 from harness.scenario import Scenario, load_scenario
 from harness.world import clearance
+from harness.world.collision import collision
 
 ROOT = Path(__file__).resolve().parents[2]
 SCENARIOS = sorted((ROOT / "fixtures" / "scenarios").glob("*.toml"))
@@ -49,7 +50,7 @@ def test_fixture_loads_and_keeps_clear(path: Path) -> None:
                 key=lambda r: r[0])
     assert worst[0] >= PATH_CLEARANCE_M, f"path at {worst[2:]} is {worst[0]:.2f} m from {worst[1]}"
     for x, y, z in _flight_points(s):
-        assert s.world.collision((x, y, z), s.airframe.collision_radius_m, h) is None
+        assert collision(s.world, (x, y, z), s.airframe.collision_radius_m, h) is None
     assert all(0.7 <= w.z <= 1.2 for w in s.mission.waypoints)
 
 

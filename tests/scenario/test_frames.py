@@ -11,7 +11,8 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from harness.frames import MOUNT_V, MapFrame, grid_yaw, mission_to_map_toml, rpy_matrices, wrap_pi
+from harness.frames import MOUNT_V, MapFrame, grid_yaw, rpy_matrices, wrap_pi
+from harness.mission import mission_to_map_toml
 from harness.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parents[2]

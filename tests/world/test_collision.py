@@ -5,42 +5,43 @@ from __future__ import annotations
 from dataclasses import replace
 
 from harness.world import Box, Pillar, Wall, World, clearance
+from harness.world.collision import collision
 
 
 def test_free_and_walls(room: World) -> None:
-    assert room.collision((5, 3, 1), 0.3, 0.25) is None
-    hit = room.collision((9.8, 3, 1), 0.3, 0.25)
+    assert collision(room, (5, 3, 1), 0.3, 0.25) is None
+    hit = collision(room, (9.8, 3, 1), 0.3, 0.25)
     assert hit is not None and hit.kind == "wall" and hit.id == "east"
     assert abs(hit.penetration_m - 0.1) < 1e-9
 
 
 def test_floor_contact_is_not_a_collision(room: World) -> None:
-    assert room.collision((5, 3, 0.0), 0.3, 0.25) is None  # landed
-    hit = room.collision((5, 3, -0.1), 0.3, 0.25)
+    assert collision(room, (5, 3, 0.0), 0.3, 0.25) is None  # landed
+    hit = collision(room, (5, 3, -0.1), 0.3, 0.25)
     assert hit is not None and hit.kind == "floor"
 
 
 def test_ceiling(room: World) -> None:
-    hit = room.collision((5, 3, 2.9), 0.3, 0.25)
+    hit = collision(room, (5, 3, 2.9), 0.3, 0.25)
     assert hit is not None and hit.kind == "ceiling" and hit.id == "ceiling"
 
 
 def test_box_below_is_free_and_beside_is_hit(room: World) -> None:
     w = replace(room, boxes=(Box("table", (5, 3), (1.6, 0.8), 0.0, 0.72, 0.76),))
-    assert w.collision((5, 3, 0.9), 0.3, 0.25) is None  # above the table
-    hit = w.collision((5, 3, 0.6), 0.3, 0.25)  # reaches into the top
+    assert collision(w, (5, 3, 0.9), 0.3, 0.25) is None  # above the table
+    hit = collision(w, (5, 3, 0.6), 0.3, 0.25)  # reaches into the top
     assert hit is not None and hit.kind == "box" and hit.id == "table"
-    assert w.collision((5, 3.6, 0.6), 0.3, 0.25) is not None  # 0.2 m beside the edge
-    assert w.collision((5, 3.8, 0.6), 0.3, 0.25) is None  # 0.4 m beside it
+    assert collision(w, (5, 3.6, 0.6), 0.3, 0.25) is not None  # 0.2 m beside the edge
+    assert collision(w, (5, 3.8, 0.6), 0.3, 0.25) is None  # 0.4 m beside it
 
 
 def test_pillar_and_gap_over_wall(room: World) -> None:
     w = replace(room, pillars=(Pillar("col", (2, 2), 0.25, 0, 3),),
                 walls=(*room.walls, Wall("sill", (4, 0), (4, 6), 0.0, 0.9)))
-    hit = w.collision((2.4, 2, 1), 0.2, 0.25)
+    hit = collision(w, (2.4, 2, 1), 0.2, 0.25)
     assert hit is not None and hit.kind == "pillar" and hit.id == "col"
-    assert w.collision((4, 3, 1.0), 0.3, 0.25) is None  # over the sill
-    assert w.collision((4, 3, 0.8), 0.3, 0.25).id == "sill"
+    assert collision(w, (4, 3, 1.0), 0.3, 0.25) is None  # over the sill
+    assert collision(w, (4, 3, 0.8), 0.3, 0.25).id == "sill"
 
 
 def test_clearance(room: World) -> None:

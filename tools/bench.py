@@ -22,15 +22,18 @@ import tempfile
 import time
 from pathlib import Path
 
-import numpy as np
-from pymavlink.dialects.v20 import common as mavlink
+REPO_ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(REPO_ROOT))  # run as a script from the checkout: `python tools/bench.py`
 
-from harness.frames import scenario_map_frame
-from harness.render import render_world
-from harness.rig import Rig
-from harness.run import DEFAULT_NAV, REPO, RunOptions, RunResult, find_scenario, run_scenario
-from harness.scenario import Scenario, Spin
-from harness.trajectory import Trajectory
+import numpy as np  # noqa: E402
+from pymavlink.dialects.v20 import common as mavlink  # noqa: E402
+
+from harness.fixtures import DEFAULT_NAV, REPO, find_scenario  # noqa: E402
+from harness.render import render_world  # noqa: E402
+from harness.rig import Rig  # noqa: E402
+from harness.run import RunOptions, RunResult, run_scenario  # noqa: E402
+from harness.scenario import Scenario, Spin  # noqa: E402
+from harness.trajectory import Trajectory  # noqa: E402
 
 FIXTURES = ("office_loop", "imav2014", "corridor", "hall45", "clutter", "tables", "spin")
 PEER = (f"env PYTHONPATH={REPO} {sys.executable} -m examples.peers.{{mod}} --lidar-h {{{{lidar_h}}}} "
@@ -87,7 +90,7 @@ def translation_modes(tmp: Path) -> tuple[list[dict], Path]:
         m = res.metrics
         rows.append({"mode": mode, "ate_rmse_m": m["ate_rmse_m"], "ate_max_m": m["ate_max_m"],
                      "heading_rmse_deg": m["heading_rmse_deg"]})
-        frame = scenario_map_frame(sc)
+        frame = sc.map_frame
         est = Trajectory.read_tum(res.files["estimate"])
         paths[f"estimate ({mode})"] = frame.map_to_world(est.xyz)[:, :2]
         if "true path" not in paths:

@@ -1,0 +1,35 @@
+"""Where the project's own things are: the repository, the fixture scenarios, the reference
+navigator and its default command template (docs/CONTRACT.md)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from harness.scenario import Scenario, load_scenario
+
+REPO = Path(__file__).resolve().parent.parent
+SCENARIOS = REPO / "fixtures" / "scenarios"
+ORTHONAV = REPO / "nav" / "target" / "release" / "orthonav"
+DEFAULT_NAV = (
+    f"{ORTHONAV} --lidar-h {{lidar_h}} --lidar-v {{lidar_v}} --mavlink {{mavlink}} "
+    "--mission {mission} --alpha {alpha} --rate {rate} --trajectory-out {workdir}/orthonav.tum"
+)
+# The reference navigator when the harness flies and the navigator only localizes.
+DEFAULT_NAV_LOCALIZE = DEFAULT_NAV + " --localize-only"
+
+
+def default_nav(estimate_only: bool) -> str:
+    """The reference navigator's command template for a flying or an estimate-only run."""
+    return DEFAULT_NAV_LOCALIZE if estimate_only else DEFAULT_NAV
+
+
+def find_scenario(name_or_path: str | Path) -> Scenario:
+    """A scenario file, or the name of one in fixtures/scenarios (fault scenarios as fault_NAME)."""
+    p = Path(name_or_path)
+    if not p.exists() and p.suffix == "":
+        for cand in (SCENARIOS / f"{p.name}.toml",
+                     SCENARIOS / "faults" / f"{p.name.removeprefix('fault_')}.toml"):
+            if cand.exists():
+                p = cand
+                break
+    return load_scenario(p)

@@ -1,0 +1,197 @@
+"""One navigator against one bench of emulated devices, from start to a typed end.
+
+A session owns what every way of running a navigator shares: the link directory the devices'
+ptys live in, the command template's values and the `HIL_*` environment built from them
+(docs/CONTRACT.md), the navigator's process group, and one drive loop with the shared stall,
+open-timeout and exit rules. A bench (the scenario rig, the log replay rig) owns the devices and
+says when its own kind of run is over. Whatever happens, `close` ends the navigator's group,
+closes the bench and removes the links.
+"""
+
+from __future__ import annotations
+
+import enum
+import shutil
+import sys
+import tempfile
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Protocol
+
+from emulators.loop import EventLoop
+from harness.process import NavProcess, expand
+
+# Sim seconds the navigator gets after landing and disarming to exit on its own.
+EXIT_GRACE_S = 5.0
+# Consecutive lockstep stalls after which the navigator counts as not answering.
+MAX_CONSECUTIVE_STALLS = 3
+# Wall seconds a navigator gets to open its devices.
+OPEN_TIMEOUT_S = 20.0
+
+
+class EndKind(enum.Enum):
+    """Why a run ended. Decisions are made on the kind; the text is for people."""
+
+    MISSION_COMPLETE = "mission_complete"  # flew, landed, disarmed, exited 0
+    ESTIMATE_ONLY_DONE = "estimate_only_done"  # the harness flew the mission; nothing to wait for
+    END_OF_LOG = "end_of_log"  # a log replay ran out of recorded scans
+    NAV_EXITED = "nav_exited"  # the navigator ended on its own, before the mission was done
+    CRASH = "crash"
+    TIME_LIMIT = "time_limit"
+    NOT_ANSWERING = "not_answering"  # lockstep stalls in a row
+    NEVER_OPENED = "never_opened"  # it never opened a device
+    DID_NOT_EXIT = "did_not_exit"  # landed and disarmed, but still running
+    START_FAILED = "start_failed"
+    INTERRUPTED = "interrupted"
+    NOT_STARTED = "not_started"
+
+
+@dataclass(frozen=True)
+class End:
+    kind: EndKind
+    text: str
+    exit_status: int | None = None  # the navigator's, when it ended on its own
+
+    def __str__(self) -> str:
+        return self.text
+
+    @property
+    def nav_exited(self) -> bool:
+        """The navigator ended on its own (so its exit status is judged)."""
+        return self.kind in (EndKind.MISSION_COMPLETE, EndKind.NAV_EXITED)
+
+    @property
+    def navigator_silent(self) -> bool:
+        return self.kind in (EndKind.NOT_ANSWERING, EndKind.NEVER_OPENED)
+
+    @staticmethod
+    def crash(what: str, t: float) -> End:
+        return End(EndKind.CRASH, f"crash: {what} at t={t:.2f}s")
+
+    @staticmethod
+    def time_limit(limit_s: float) -> End:
+        return End(EndKind.TIME_LIMIT, f"time limit {limit_s:g} s reached")
+
+    @staticmethod
+    def exited(status: int, mission_done: bool) -> End:
+        if status == 0 and mission_done:
+            return End(EndKind.MISSION_COMPLETE, "mission complete, navigator exited 0", status)
+        return End(EndKind.NAV_EXITED, f"navigator exited with status {status}", status)
+
+
+NOT_STARTED = End(EndKind.NOT_STARTED, "not started")
+INTERRUPTED = End(EndKind.INTERRUPTED, "interrupted")
+END_OF_LOG = End(EndKind.END_OF_LOG, "end of log")
+ESTIMATE_ONLY_DONE = End(EndKind.ESTIMATE_ONLY_DONE,
+                         "mission complete (estimate only: the harness flew, the navigator localized)")
+DID_NOT_EXIT = End(EndKind.DID_NOT_EXIT, "mission complete, navigator did not exit")
+
+
+class Bench(Protocol):
+    """What the drive loop needs from a bench of devices."""
+
+    loop: EventLoop
+
+    def gate(self) -> None:
+        """Lockstep: hold simulated time while the navigator sets up its devices."""
+
+    def answers(self) -> int:
+        """Estimates received so far."""
+
+    def navigator_connected(self) -> bool:
+        """Whether the navigator has opened any device."""
+
+    def mission_done(self) -> bool:
+        """The mission is over (the navigator should now exit on its own)."""
+
+    def ended(self, now: float) -> End | None:
+        """An end of the bench's own kind (a crash, the time limit, the end of a log)."""
+
+    def progress(self) -> str:
+        """One line for the progress display of realtime runs."""
+
+    def close(self) -> None: ...
+
+
+class Session:
+    """The link directory, the navigator's process and its end, for one run."""
+
+    def __init__(self, workdir: Path, link_prefix: str = "hil-") -> None:
+        self.workdir = workdir
+        self.link_dir = Path(tempfile.mkdtemp(prefix=link_prefix))
+        self.values: dict[str, str] = {}
+        self.nav: NavProcess | None = None
+        self._closed = False
+
+    @staticmethod
+    def environment(values: Mapping[str, str]) -> dict[str, str]:
+        """The `HIL_*` variables the contract promises beside the template's placeholders."""
+        return {f"HIL_{k.upper()}": v for k, v in values.items()}
+
+    def start(self, template: str, values: Mapping[str, str], wrapper: Sequence[str] = ()) -> NavProcess:
+        """Start the navigator from `template` with the bench's `values` (`workdir` is added);
+        raises NavigatorError with a one-line reason if it cannot start."""
+        self.values = {**values, "workdir": str(self.workdir)}
+        self.nav = NavProcess(list(wrapper) + expand(template, self.values),
+                              self.environment(self.values), self.workdir)
+        self.nav.start()
+        return self.nav
+
+    def drive(self, bench: Bench, quiet: bool = True) -> End:
+        """Run the bench's clock until the navigator exits, goes silent, never opens its devices,
+        or the bench or the mission ends."""
+        assert self.nav is not None, "start the navigator first"
+        nav, loop = self.nav, bench.loop
+        done_at: float | None = None
+        wall_start = time.monotonic()
+        last_progress = 0.0
+        consecutive_stalls = 0
+        stalls_seen = 0
+        answers_seen = bench.answers()
+        while True:
+            bench.gate()
+            loop.run_once()
+            now = loop.clock.now
+            code = nav.poll()
+            if code is not None:
+                for _ in range(3):
+                    loop.run_once()  # take in whatever the navigator wrote last
+                return End.exited(code, done_at is not None or bench.mission_done())
+            end = bench.ended(now)
+            if end is not None:
+                return end
+            if loop.stats.stalls > stalls_seen:
+                consecutive_stalls += loop.stats.stalls - stalls_seen
+                stalls_seen = loop.stats.stalls
+                if consecutive_stalls >= MAX_CONSECUTIVE_STALLS:
+                    return End(EndKind.NOT_ANSWERING, f"navigator not answering: "
+                               f"{consecutive_stalls} lockstep stalls in a row")
+            elif bench.answers() != answers_seen:
+                answers_seen = bench.answers()
+                consecutive_stalls = 0
+            if not bench.navigator_connected() and time.monotonic() - wall_start > OPEN_TIMEOUT_S:
+                return End(EndKind.NEVER_OPENED,
+                           f"navigator never opened its devices within {OPEN_TIMEOUT_S:g} s")
+            if done_at is None and bench.mission_done():
+                done_at = now
+            if done_at is not None and now - done_at > EXIT_GRACE_S:
+                return DID_NOT_EXIT
+            if not quiet and loop.mode != "lockstep" and time.monotonic() - last_progress > 1.0:
+                last_progress = time.monotonic()
+                print(f"\r  t={now:6.1f}s  {bench.progress()}", end="", file=sys.stderr, flush=True)
+
+    def close(self, bench: Bench | None = None) -> int | None:
+        """End the navigator's whole group, close the bench, remove the links; the navigator's
+        exit status (None if it never started). Safe to call twice."""
+        status = self.nav.stop() if self.nav is not None else None
+        if self._closed:
+            return status
+        self._closed = True
+        try:
+            if bench is not None:
+                bench.close()
+        finally:
+            shutil.rmtree(self.link_dir, ignore_errors=True)
+        return status
