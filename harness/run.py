@@ -148,7 +148,7 @@ def run_scenario(sc: Scenario, opts: RunOptions) -> RunResult:
         end = End(EndKind.START_FAILED, str(e))
         extra_lines.append(Line("navigator_start", "failed", "starts", False, str(e)))
     finally:
-        nav_exit = session.close(rig)
+        nav_exit = session.close(rig, interrupted=end.kind is EndKind.INTERRUPTED)
         try:
             result = _finish(sc, opts, rig, session, nav_exit, end, extra_lines, recorder, out,
                              files, wall0)
@@ -190,8 +190,6 @@ def _finish(
     files: dict[str, Path],
     wall0: float,
 ) -> RunResult:
-    from harness.plots import write_run_png
-
     if rig is not None:
         ev = rig.evidence()
     else:
@@ -217,12 +215,17 @@ def _finish(
         write_metrics(files["metrics"], verdict, {"scenario": sc.name, "end_reason": end.text})
     files["junit"] = out / "junit.xml"
     write_junit(files["junit"], verdict, sc.name, ev.sim_time_s)
-    files["png"] = out / "flight.png"
-    try:
-        write_run_png(sc, ev, rig.scan_points() if rig is not None else None, files["png"])
-    except Exception as e:  # a plot must never cost the verdict  # noqa: BLE001
-        files.pop("png")
-        print(f"hil: could not draw the flight: {e}", file=sys.stderr)
+    # After Ctrl-C someone waits for the prompt: the picture (seconds of plotting on a busy
+    # machine) is left to `hil report`, which rebuilds it from the finalized recording.
+    if end.kind is not EndKind.INTERRUPTED:
+        from harness.plots import write_run_png  # matplotlib: imported only to draw
+
+        files["png"] = out / "flight.png"
+        try:
+            write_run_png(sc, ev, rig.scan_points() if rig is not None else None, files["png"])
+        except Exception as e:  # a plot must never cost the verdict  # noqa: BLE001
+            files.pop("png")
+            print(f"hil: could not draw the flight: {e}", file=sys.stderr)
     files["report"] = out / "report.md"
     write_markdown(files["report"], verdict, f"{sc.name}: {end.text}", {k: str(v) for k, v in files.items()})
     recorder.json("/verdict", ev.sim_time_s, json.loads(json.dumps(verdict.to_dict(), default=str)))

@@ -29,6 +29,10 @@ EXIT_GRACE_S = 5.0
 MAX_CONSECUTIVE_STALLS = 3
 # Wall seconds a navigator gets to open its devices.
 OPEN_TIMEOUT_S = 20.0
+# Wall seconds a navigator gets to end after SIGTERM before SIGKILL: after a run, and after
+# Ctrl-C (someone is waiting for the prompt).
+STOP_GRACE_S = 3.0
+INTERRUPTED_STOP_GRACE_S = 1.0
 
 
 class EndKind(enum.Enum):
@@ -182,10 +186,11 @@ class Session:
                 last_progress = time.monotonic()
                 print(f"\r  t={now:6.1f}s  {bench.progress()}", end="", file=sys.stderr, flush=True)
 
-    def close(self, bench: Bench | None = None) -> int | None:
+    def close(self, bench: Bench | None = None, interrupted: bool = False) -> int | None:
         """End the navigator's whole group, close the bench, remove the links; the navigator's
         exit status (None if it never started). Safe to call twice."""
-        status = self.nav.stop() if self.nav is not None else None
+        grace = INTERRUPTED_STOP_GRACE_S if interrupted else STOP_GRACE_S
+        status = self.nav.stop(grace) if self.nav is not None else None
         if self._closed:
             return status
         self._closed = True

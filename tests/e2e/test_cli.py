@@ -39,43 +39,81 @@ def test_bad_fault_kind_is_a_usage_error(tmp_path):
     assert "fault kind 'meteor' is not supported" in r.stderr
 
 
-def test_ctrl_c_mid_run_still_finalizes_the_recording(tmp_path):
+MUTE_NAV = (
+    "import os, signal, sys, time, serial\n"
+    "if sys.argv[3] == 'deaf':  # a navigator that ignores the signals that ask it to end\n"
+    "    signal.signal(signal.SIGTERM, signal.SIG_IGN)\n"
+    "    signal.signal(signal.SIGINT, signal.SIG_IGN)\n"
+    "s = serial.Serial(sys.argv[1], 115200, timeout=0.1)\n"
+    "s.write(b'MD0000108001000\\n')\n"
+    "got = b''\n"
+    "while b'00P' not in got:  # acknowledged: the harness has the command (and recorded it)\n"
+    "    got += s.read(64)\n"
+    "open(sys.argv[2], 'w').write(str(os.getpid()))\n"
+    "while True:\n"
+    "    s.read(4096)\n"
+)
+
+
+def _interrupt_mid_run(tmp_path: Path, behaviour: str) -> tuple[subprocess.Popen, str, float, int]:
+    """Start a run whose navigator streams and never answers, SIGINT it once the navigator is
+    up, and wait for the end: (process, stderr, seconds from SIGINT to exit, navigator pid)."""
     ready = tmp_path / "ready"
     nav = tmp_path / "mute.py"
-    nav.write_text(
-        "import sys, time, serial\n"
-        "s = serial.Serial(sys.argv[1], 115200, timeout=0.1)\n"
-        "s.write(b'MD0000108001000\\n')\n"
-        "got = b''\n"
-        "while b'00P' not in got:  # acknowledged: the harness has the command (and recorded it)\n"
-        "    got += s.read(64)\n"
-        "open(sys.argv[2], 'w').write('ok')\n"
-        "while True:\n"
-        "    s.read(4096)\n"
-    )
+    nav.write_text(MUTE_NAV)
     out = tmp_path / "run"
     p = subprocess.Popen(
-        [*HIL, "run", str(HOP), "--out", str(out), "--nav", f"{sys.executable} {nav} {{lidar_h}} {ready}"],
+        [*HIL, "run", str(HOP), "--out", str(out), "--nav",
+         f"{sys.executable} {nav} {{lidar_h}} {ready} {behaviour}"],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )
     try:
         deadline = time.monotonic() + 60
-        while not ready.exists():  # the navigator is up and streaming: the run is in its middle
+        while not (ready.exists() and ready.read_text()):  # the navigator is up and streaming
             assert p.poll() is None, p.communicate()
             assert time.monotonic() < deadline, "navigator never started"
             time.sleep(0.05)
+        t0 = time.monotonic()
         p.send_signal(signal.SIGINT)
-        out_text, err = p.communicate(timeout=60)
+        _out, err = p.communicate(timeout=60)  # only a real hang reaches this
+        took = time.monotonic() - t0
     finally:
         if p.poll() is None:
             p.kill()
-    assert p.returncode == 130, out_text + err
-    with open(out / "run.mcap", "rb") as f:
-        reader = make_reader(f)
-        summary = reader.get_summary()
-        topics = {c.topic for c in summary.channels.values()}
-    assert summary is not None and "/verdict" in topics
+    return p, err, took, int(ready.read_text())
+
+
+def _finalized_topics(mcap: Path) -> set[str]:
+    with open(mcap, "rb") as f:
+        summary = make_reader(f).get_summary()
+    assert summary is not None  # the summary section is only written by finish()
+    return {c.topic for c in summary.channels.values()}
+
+
+def _gone(pid: int) -> bool:
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().split(") ")[1][0] == "Z"  # a zombie has ended
+    except FileNotFoundError:
+        return True
+
+
+def test_ctrl_c_mid_run_still_finalizes_the_recording(tmp_path):
+    p, err, took, pid = _interrupt_mid_run(tmp_path, "obedient")
+    print(f"Ctrl-C to exit: {took:.2f} s")
+    assert p.returncode == 130, err
+    topics = _finalized_topics(tmp_path / "run" / "run.mcap")
+    assert "/verdict" in topics
     assert "/raw/lidar_h/rx" in topics  # the navigator's MD command was recorded
+    assert _gone(pid)
+
+
+def test_ctrl_c_ends_a_run_whose_navigator_ignores_signals(tmp_path):
+    p, err, took, pid = _interrupt_mid_run(tmp_path, "deaf")
+    print(f"Ctrl-C to exit with a navigator ignoring SIGTERM: {took:.2f} s")
+    assert p.returncode == 130, err
+    assert "/verdict" in _finalized_topics(tmp_path / "run" / "run.mcap")
+    assert _gone(pid)  # killed, not left behind
 
 
 def test_devices_serve_a_real_client_and_clean_up(tmp_path):
