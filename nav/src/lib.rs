@@ -5,6 +5,7 @@
 //! lines -> heading -> association -> odometry -> localizer -> control/reference -> flight.
 
 pub mod association; // point and line association
+pub mod autopilot_input; // the autopilot's MAVLink messages, bytes in, status out
 pub mod config; // every tuning constant, paper defaults, TOML override
 pub mod control; // RPT outer loop
 pub mod flight; // mission sequencing as a pure state machine

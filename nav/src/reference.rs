@@ -84,6 +84,66 @@ impl Leg {
     }
 }
 
+impl Leg {
+    /// The leg from `from` (yaw `yaw0`) to `w` starting at `t0`: accelerate, cruise, brake
+    /// along the line while turning, as long as the slower of the move and the turn takes.
+    fn flight(t0: f64, from: [f64; 3], yaw0: f64, w: &Waypoint, accel: f64, yaw_rate: f64) -> Leg {
+        let p = from;
+        let delta = [w.p[0] - p[0], w.p[1] - p[1], w.p[2] - p[2]];
+        let dist = (delta[0] * delta[0] + delta[1] * delta[1] + delta[2] * delta[2]).sqrt();
+        let dir = if dist > 1e-9 {
+            [delta[0] / dist, delta[1] / dist, delta[2] / dist]
+        } else {
+            [0.0; 3]
+        };
+        let cruise = if w.speed.is_finite() && w.speed > 0.0 {
+            w.speed
+        } else {
+            0.5
+        };
+        let (t_acc, t_flat) = if dist >= cruise * cruise / accel {
+            (cruise / accel, (dist - cruise * cruise / accel) / cruise)
+        } else {
+            ((dist / accel).sqrt(), 0.0)
+        };
+        let t_move = 2.0 * t_acc + t_flat;
+        let dyaw = wrap_pi(w.yaw - yaw0);
+        let duration = t_move.max(dyaw.abs() / yaw_rate);
+        Leg {
+            t0,
+            duration,
+            from: p,
+            dir,
+            dist,
+            cruise,
+            accel,
+            t_acc,
+            t_flat,
+            yaw0,
+            dyaw,
+            t_move,
+        }
+    }
+
+    /// Standing at `at` with yaw `yaw` for `hold_s` seconds from `t0`.
+    fn hold(t0: f64, at: [f64; 3], yaw: f64, hold_s: f64, accel: f64) -> Leg {
+        Leg {
+            t0,
+            duration: hold_s,
+            from: at,
+            dir: [0.0; 3],
+            dist: 0.0,
+            cruise: 0.0,
+            accel,
+            t_acc: 0.0,
+            t_flat: 0.0,
+            yaw0: yaw,
+            dyaw: 0.0,
+            t_move: 0.0,
+        }
+    }
+}
+
 pub struct Reference {
     legs: Vec<Leg>,
     end: RefPoint,
@@ -119,58 +179,13 @@ impl Reference {
         let mut legs = Vec::with_capacity(2 * waypoints.len());
         let (mut t, mut p, mut yaw) = (0.0, start, start_yaw);
         for w in waypoints {
-            let delta = [w.p[0] - p[0], w.p[1] - p[1], w.p[2] - p[2]];
-            let dist = (delta[0] * delta[0] + delta[1] * delta[1] + delta[2] * delta[2]).sqrt();
-            let dir = if dist > 1e-9 {
-                [delta[0] / dist, delta[1] / dist, delta[2] / dist]
-            } else {
-                [0.0; 3]
-            };
-            let cruise = if w.speed.is_finite() && w.speed > 0.0 {
-                w.speed
-            } else {
-                0.5
-            };
-            let (t_acc, t_flat) = if dist >= cruise * cruise / accel {
-                (cruise / accel, (dist - cruise * cruise / accel) / cruise)
-            } else {
-                ((dist / accel).sqrt(), 0.0)
-            };
-            let t_move = 2.0 * t_acc + t_flat;
-            let dyaw = wrap_pi(w.yaw - yaw);
-            let duration = t_move.max(dyaw.abs() / yaw_rate);
-            legs.push(Leg {
-                t0: t,
-                duration,
-                from: p,
-                dir,
-                dist,
-                cruise,
-                accel,
-                t_acc,
-                t_flat,
-                yaw0: yaw,
-                dyaw,
-                t_move,
-            });
-            t += duration;
+            let leg = Leg::flight(t, p, yaw, w, accel, yaw_rate);
+            t += leg.duration;
+            legs.push(leg);
             p = w.p;
             yaw = w.yaw;
             if w.hold_s > 0.0 && w.hold_s.is_finite() {
-                legs.push(Leg {
-                    t0: t,
-                    duration: w.hold_s,
-                    from: p,
-                    dir: [0.0; 3],
-                    dist: 0.0,
-                    cruise: 0.0,
-                    accel,
-                    t_acc: 0.0,
-                    t_flat: 0.0,
-                    yaw0: yaw,
-                    dyaw: 0.0,
-                    t_move: 0.0,
-                });
+                legs.push(Leg::hold(t, p, yaw, w.hold_s, accel));
                 t += w.hold_s;
             }
         }

@@ -12,16 +12,16 @@
 
 use super::port::Port;
 use mavlink::dialects::common::{
-    MavAutopilot, MavCmd, MavFrame, MavLandedState, MavMessage, MavModeFlag, MavSeverity, MavState,
-    MavType, PositionTargetTypemask, COMMAND_LONG_DATA, HEARTBEAT_DATA,
-    SET_POSITION_TARGET_LOCAL_NED_DATA, STATUSTEXT_DATA, VISION_POSITION_ESTIMATE_DATA,
+    MavAutopilot, MavCmd, MavFrame, MavMessage, MavModeFlag, MavSeverity, MavState, MavType,
+    PositionTargetTypemask, COMMAND_LONG_DATA, HEARTBEAT_DATA, SET_POSITION_TARGET_LOCAL_NED_DATA,
+    STATUSTEXT_DATA, VISION_POSITION_ESTIMATE_DATA,
 };
-use mavlink::{MavHeader, MavlinkReader};
+use mavlink::MavHeader;
+use orthonav::autopilot_input::AutopilotInput;
 use orthonav::control::Command;
-use orthonav::flight::{Ack, AutopilotStatus, FlightCommand, LandedState, PX4_MAIN_MODE_OFFBOARD};
+use orthonav::flight::{FlightCommand, PX4_MAIN_MODE_OFFBOARD};
 use orthonav::localizer::{Attitude, Estimate};
-use std::collections::VecDeque;
-use std::io::{self, Read};
+use std::io;
 use std::time::{Duration, Instant};
 
 /// Between reopen attempts of a lost link.
@@ -36,41 +36,14 @@ const TARGET_COMPID: u8 = 1;
 /// Acceleration x/y, velocity z, yaw (CONTRACT.md): ignore x, y, z, vx, vy, az, yaw rate.
 const TYPE_MASK_ACCEL_XY_VEL_Z_YAW: u16 = 2335;
 
-/// Bytes read from the port, handed to the MAVLink reader, which keeps partial frames between
-/// calls; "would block" when empty ends one drain.
-#[derive(Default)]
-struct Inbox(VecDeque<u8>);
-
-impl Read for Inbox {
-    fn read(&mut self, buf: &mut [u8]) -> io::Result<usize> {
-        if self.0.is_empty() {
-            return Err(io::ErrorKind::WouldBlock.into());
-        }
-        let n = buf.len().min(self.0.len());
-        for (dst, src) in buf.iter_mut().zip(self.0.drain(..n)) {
-            *dst = src;
-        }
-        Ok(n)
-    }
-}
-
 pub struct Autopilot {
     port: Option<Port>,
     path: String,
     baud: u32,
     reopen_at: Instant,
-    reader: MavlinkReader<Inbox>,
     sequence: u8,
-    /// Newest HEARTBEAT, EXTENDED_SYS_STATE and the acks since the last `take_acks`.
-    pub status: AutopilotStatus,
-    /// Newest attitude (roll, pitch from ATTITUDE, yaw rate from HIGHRES_IMU when present).
-    pub attitude: Option<Attitude>,
-    /// Newest autopilot boot time seen (ATTITUDE), seconds: a clock for when scans stop.
-    pub boot_time_s: Option<f64>,
-    /// An ATTITUDE arrived since `take_fresh_boot_time` was last called.
-    boot_time_fresh: bool,
-    highres_gyro_z: Option<f64>,
-    last_mode: Option<(u8, bool)>,
+    /// What the autopilot has said so far.
+    pub input: AutopilotInput,
     /// Messages of the current frame, written together so that a lockstep harness that wakes on
     /// the VISION_POSITION_ESTIMATE finds the setpoint with it.
     frame: Vec<u8>,
@@ -83,14 +56,8 @@ impl Autopilot {
             path: path.to_string(),
             baud,
             reopen_at: Instant::now(),
-            reader: MavlinkReader::new(Inbox::default()),
             sequence: 0,
-            status: AutopilotStatus::default(),
-            attitude: None,
-            boot_time_s: None,
-            boot_time_fresh: false,
-            highres_gyro_z: None,
-            last_mode: None,
+            input: AutopilotInput::default(),
             frame: Vec::new(),
         }
     }
@@ -113,7 +80,7 @@ impl Autopilot {
                 note!("autopilot: link {} reopened", self.path);
                 self.port = Some(p);
                 // Partial frames of the old connection mean nothing now.
-                self.reader = MavlinkReader::new(Inbox::default());
+                self.input.restart_framing();
             }
             Err(_) => self.reopen_at = now + REOPEN_PERIOD,
         }
@@ -141,107 +108,15 @@ impl Autopilot {
             Some(p) => p.read_available(&mut buf),
             None => return Ok(()),
         };
-        self.reader.get_mut().0.extend(buf);
-        loop {
-            match self.reader.read_any_message::<MavMessage>() {
-                Ok((header, msg)) => self.handle(header, msg),
-                Err(mavlink::error::MessageReadError::Io(e))
-                    if e.kind() == io::ErrorKind::WouldBlock =>
-                {
-                    break
-                }
-                // A frame of an unknown message or with a bad enum: skip it.
-                Err(_) => continue,
-            }
+        let mut notes = Vec::new();
+        self.input.push(&buf, &mut notes);
+        for n in notes {
+            note!("{n}");
         }
         if let Err(e) = result {
             self.lost(&e.to_string());
         }
         Ok(())
-    }
-
-    /// The boot time if an ATTITUDE brought it since the previous call: a boot time that did
-    /// not move (the link is down) must not be paired with a new scan time.
-    pub fn take_fresh_boot_time(&mut self) -> Option<f64> {
-        let fresh = std::mem::take(&mut self.boot_time_fresh);
-        self.boot_time_s.filter(|_| fresh)
-    }
-
-    /// The acks received since the previous call.
-    pub fn take_acks(&mut self) -> Vec<Ack> {
-        std::mem::take(&mut self.status.acks)
-    }
-
-    fn handle(&mut self, header: MavHeader, msg: MavMessage) {
-        match msg {
-            MavMessage::HEARTBEAT(hb) => {
-                // Only the autopilot's own heartbeat carries its mode (a ground station's or a
-                // camera's would not).
-                if header.component_id != TARGET_COMPID
-                    || hb.autopilot == MavAutopilot::MAV_AUTOPILOT_INVALID
-                {
-                    return;
-                }
-                self.status.heartbeat_seen = true;
-                self.status.armed = hb
-                    .base_mode
-                    .contains(MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED);
-                self.status.main_mode = ((hb.custom_mode >> 16) & 0xff) as u8;
-                let now = (self.status.main_mode, self.status.armed);
-                if self.last_mode != Some(now) {
-                    note!(
-                        "autopilot: main mode {}{}, {}",
-                        now.0,
-                        if now.0 == PX4_MAIN_MODE_OFFBOARD {
-                            " (OFFBOARD)"
-                        } else {
-                            ""
-                        },
-                        if now.1 { "armed" } else { "disarmed" }
-                    );
-                    self.last_mode = Some(now);
-                }
-            }
-            MavMessage::ATTITUDE(a) => {
-                self.boot_time_s = Some(f64::from(a.time_boot_ms) / 1000.0);
-                self.boot_time_fresh = true;
-                let yaw_rate = self.highres_gyro_z.or(Some(f64::from(a.yawspeed)));
-                self.attitude = Some(Attitude {
-                    roll: f64::from(a.roll),
-                    pitch: f64::from(a.pitch),
-                    yaw_rate,
-                });
-            }
-            // Bit 5 of fields_updated: zgyro is fresh.
-            MavMessage::HIGHRES_IMU(imu) if imu.fields_updated.bits() & (1 << 5) != 0 => {
-                self.highres_gyro_z = Some(f64::from(imu.zgyro));
-                if let Some(att) = self.attitude.as_mut() {
-                    att.yaw_rate = self.highres_gyro_z;
-                }
-            }
-            MavMessage::EXTENDED_SYS_STATE(s) => {
-                self.status.landed = match s.landed_state {
-                    MavLandedState::MAV_LANDED_STATE_ON_GROUND => LandedState::OnGround,
-                    MavLandedState::MAV_LANDED_STATE_IN_AIR => LandedState::InAir,
-                    MavLandedState::MAV_LANDED_STATE_TAKEOFF => LandedState::Takeoff,
-                    MavLandedState::MAV_LANDED_STATE_LANDING => LandedState::Landing,
-                    _ => LandedState::Unknown,
-                };
-            }
-            MavMessage::COMMAND_ACK(ack) => {
-                self.status.acks.push(Ack {
-                    command: ack.command as u32 as u16,
-                    result: ack.result as u32 as u8,
-                });
-            }
-            MavMessage::STATUSTEXT(t) => {
-                let text = String::from_utf8_lossy(&t.text[..])
-                    .trim_end_matches('\0')
-                    .to_string();
-                note!("autopilot says: {text}");
-            }
-            _ => {}
-        }
     }
 
     fn send(&mut self, msg: &MavMessage) -> io::Result<()> {

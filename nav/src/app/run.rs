@@ -217,8 +217,8 @@ impl Navigator {
     /// Reconnection and command pacing on the wall clock.
     fn tick_links(&mut self) {
         let now = Instant::now();
-        self.lidar_h.tick(now, self.autopilot.boot_time_s);
-        self.lidar_v.tick(now, self.autopilot.boot_time_s);
+        self.lidar_h.tick(now, self.autopilot.input.boot_time_s);
+        self.lidar_v.tick(now, self.autopilot.input.boot_time_s);
         self.autopilot.tick(now);
     }
 
@@ -304,7 +304,7 @@ impl Navigator {
         // Before the first frame there is no scan time: HEARTBEAT follows the autopilot's
         // boot clock (message content, so still deterministic) to announce us meanwhile.
         if self.frames == 0 {
-            if let Some(boot) = self.autopilot.boot_time_s {
+            if let Some(boot) = self.autopilot.input.boot_time_s {
                 frame::heartbeat_if_due(&mut self.autopilot, &mut self.boot_heartbeat, boot);
                 if let Err(e) = self.autopilot.end_frame() {
                     return Err(self.link_failed("write", e));

@@ -121,13 +121,18 @@ impl Reply {
         if end < start {
             return Err(ScipError::Malformed("end step before start step"));
         }
-        let ts_line = &self.payload[0];
+        // A status with its timestamp or data lines missing (a message cut short, a lost line)
+        // is an error of the message, never an index out of range.
+        let Some((ts_line, blocks)) = self.payload.split_first() else {
+            return Err(ScipError::Malformed("data reply without a timestamp line"));
+        };
         if ts_line.len() != 5 || checksum(&ts_line[..4]) != ts_line[4] {
             return Err(ScipError::Checksum);
         }
         let timestamp_raw = decode(&ts_line[..4]).ok_or(ScipError::Malformed("timestamp"))?;
-
-        let blocks = &self.payload[1..];
+        if blocks.is_empty() {
+            return Err(ScipError::Malformed("data reply without data lines"));
+        }
         let mut data = Vec::with_capacity(blocks.len() * 64);
         for (i, line) in blocks.iter().enumerate() {
             let n = line.len();

@@ -30,7 +30,7 @@ impl Navigator {
 
     /// One horizontal frame; the flight's step when there is a flight.
     fn frame(&mut self, mut scan: Scan) -> Result<Option<FlightOutput>, Exit> {
-        let att = self.autopilot.attitude.unwrap_or_default();
+        let att = self.autopilot.input.attitude.unwrap_or_default();
         let fresh_vertical = self.process_vertical(att);
         let Some(t) = self.scan_time(&scan) else {
             note!(
@@ -48,7 +48,9 @@ impl Navigator {
         self.frames += 1;
         self.sync_clocks(t);
         heartbeat_if_due(&mut self.autopilot, &mut self.next_heartbeat, t);
-        let send = self.autopilot.send_vision(t, &est, self.autopilot.attitude);
+        let send = self
+            .autopilot
+            .send_vision(t, &est, self.autopilot.input.attitude);
         let step = self.flight_step(t, Some(&est));
         self.last_step_t = t;
         let sent = send.and_then(|_| match &step {
@@ -74,7 +76,7 @@ impl Navigator {
         };
         let mut fresh_vertical = false;
         for mut v in self.pending_v.drain(..) {
-            let boot = self.autopilot.boot_time_s;
+            let boot = self.autopilot.input.boot_time_s;
             if let Some(t) = tr.timeline_v.map(v.timestamp_s, self.lidar_v.epoch, boot) {
                 v.timestamp_s = t;
                 tr.localizer.process_vertical(&v, att);
@@ -87,7 +89,7 @@ impl Navigator {
     /// The horizontal scan's time on the scan timeline; `None` when it did not advance.
     fn scan_time(&mut self, scan: &Scan) -> Option<f64> {
         let tr = self.tracking.as_mut()?;
-        let boot = self.autopilot.boot_time_s;
+        let boot = self.autopilot.input.boot_time_s;
         tr.timeline_h
             .map(scan.timestamp_s, self.lidar_h.epoch, boot)
     }
@@ -120,7 +122,7 @@ impl Navigator {
     /// Map the autopilot's clock onto this frame's time; the heartbeat schedule moves from the
     /// boot clock to scan time at the first frame.
     fn sync_clocks(&mut self, t: f64) {
-        if let Some(boot) = self.autopilot.take_fresh_boot_time() {
+        if let Some(boot) = self.autopilot.input.take_fresh_boot_time() {
             self.clock_offset = Some(t - boot);
         }
         if self.frames == 1 && self.boot_heartbeat.is_some() {
@@ -132,8 +134,8 @@ impl Navigator {
     /// The flight's step with the autopilot's news since the last one.
     fn flight_step(&mut self, t: f64, est: Option<&Estimate>) -> Option<FlightOutput> {
         let f = self.flight.as_mut()?;
-        let mut status = self.autopilot.status.clone();
-        status.acks = self.autopilot.take_acks();
+        let mut status = self.autopilot.input.status.clone();
+        status.acks = self.autopilot.input.take_acks();
         Some(f.step(t, est, &status))
     }
 
@@ -153,7 +155,7 @@ impl Navigator {
         let (true, Some(off), Some(boot)) = (
             self.flight.is_some(),
             self.clock_offset,
-            self.autopilot.boot_time_s,
+            self.autopilot.input.boot_time_s,
         ) else {
             return Ok(None);
         };
