@@ -47,6 +47,27 @@ class Device(Protocol):
     def poll_connection(self, now: float) -> None: ...
 
 
+class LoopDevice:
+    """A `Device` that does nothing until told otherwise: no events, no fds, no connection to
+    watch. Subclasses override what they use (timed ones `next_event_time` and `advance`,
+    those with fds `selector_events` and `on_ready`)."""
+
+    def next_event_time(self) -> float | None:
+        return None
+
+    def advance(self, now: float) -> None:
+        pass
+
+    def selector_events(self) -> list[tuple[int, int]]:
+        return []
+
+    def on_ready(self, fd: int, events: int, now: float) -> None:
+        pass
+
+    def poll_connection(self, now: float) -> None:
+        pass
+
+
 @dataclass
 class Hold:
     """Simulated time stands still until `released()` or the wall timeout (a stall)."""
@@ -223,7 +244,7 @@ def _sleep(timeout: float) -> list:
     return []
 
 
-class Periodic:
+class Periodic(LoopDevice):
     """A device that calls `fn(now)` every `period` seconds of simulated time, from `start`."""
 
     def __init__(self, period: float, fn: Callable[[float], None], start: float = 0.0) -> None:
@@ -241,12 +262,3 @@ class Periodic:
             t = self.next_event_time()
             self._n += 1
             self.fn(t)
-
-    def selector_events(self) -> list[tuple[int, int]]:
-        return []
-
-    def on_ready(self, fd: int, events: int, now: float) -> None:
-        pass
-
-    def poll_connection(self, now: float) -> None:
-        pass

@@ -22,6 +22,7 @@ import socket
 from collections.abc import Callable
 from typing import Protocol
 
+from emulators.loop import LoopDevice
 from emulators.pty import PtyPort
 
 Tap = Callable[[str, bytes, float], None]
@@ -66,7 +67,7 @@ def _check_host(host: str, allow_nonlocal: bool) -> str:
     return host
 
 
-class UdpLink:
+class UdpLink(LoopDevice):
     """A UDP socket with a set of peers. Sends never block: a full buffer drops and counts."""
 
     def __init__(self, mode: str, host: str, port: int, *, local_port: int = 0,
@@ -114,12 +115,6 @@ class UdpLink:
         return {"url": self.url, "local": f"{self.local[0]}:{self.local[1]}",
                 "peers": [f"{h}:{p}" for h, p in self.peers]}
 
-    def next_event_time(self) -> float | None:
-        return None
-
-    def advance(self, now: float) -> None:
-        pass
-
     def selector_events(self) -> list[tuple[int, int]]:
         return [] if self.sock.fileno() < 0 else [(self.sock.fileno(), selectors.EVENT_READ)]
 
@@ -140,9 +135,6 @@ class UdpLink:
                 self.tap("rx", data, now)
             if self.on_bytes is not None:
                 self.on_bytes(data, now)
-
-    def poll_connection(self, now: float) -> None:
-        pass
 
 
 class SerialLink:

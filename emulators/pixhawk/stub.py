@@ -35,6 +35,7 @@ os.environ.setdefault("MAVLINK20", "1")  # before any pymavlink.mavutil import (
 import numpy as np  # noqa: E402
 from pymavlink.dialects.v20 import common as mavlink  # noqa: E402
 
+from emulators.loop import LoopDevice  # noqa: E402
 from emulators.pixhawk import commands, flight, handlers, modes, streams  # noqa: E402
 from emulators.pixhawk.control import PositionController, Setpoint  # noqa: E402
 from emulators.pixhawk.estimator import VisionEstimator  # noqa: E402
@@ -54,7 +55,7 @@ M = mavlink
 HEARTBEAT_PERIOD_S = 1.0
 
 
-class PixhawkStub:
+class PixhawkStub(LoopDevice):
     """See the module docstring. Not thread safe: one event loop drives it."""
 
     def __init__(
@@ -167,15 +168,6 @@ class PixhawkStub:
                 nxt = due + interval
                 lk.next_due[msg_id] = nxt if nxt > now else now + interval
                 self.send_message(lk, msg_id, now)
-
-    def selector_events(self) -> list[tuple[int, int]]:
-        return []
-
-    def on_ready(self, fd: int, events: int, now: float) -> None:
-        pass
-
-    def poll_connection(self, now: float) -> None:
-        pass
 
     # --- sending -------------------------------------------------------------------------------
 

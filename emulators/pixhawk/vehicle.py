@@ -29,6 +29,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from emulators.loop import LoopDevice
+
 G = 9.80665
 
 
@@ -90,7 +92,7 @@ class VehicleState:
                             self.on_ground, self.landed, self.crashed)
 
 
-class Vehicle:
+class Vehicle(LoopDevice):
     """The plant. Deterministic; driven by simulated time only."""
 
     def __init__(
@@ -187,15 +189,6 @@ class Vehicle:
             if self.pre_step is not None:
                 self.pre_step(self.state.t)
             self.step()
-
-    def selector_events(self) -> list[tuple[int, int]]:
-        return []
-
-    def on_ready(self, fd: int, events: int, now: float) -> None:
-        pass
-
-    def poll_connection(self, now: float) -> None:
-        pass
 
     # --- dynamics ------------------------------------------------------------------------------
 

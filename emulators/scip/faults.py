@@ -7,7 +7,6 @@ Every fault that fires is appended to `log` for the recorder.
 
 from __future__ import annotations
 
-import heapq
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -15,7 +14,9 @@ import numpy as np
 
 from emulators.scip import codec
 from emulators.scip.context import FaultTarget
+from emulators.timeline import Timeline
 
+EPS = 1e-9  # float slack of a fault's time (as the device's scan boundaries have)
 HEAD_LINES = 3  # echo, status, timestamp: the data lines of a scan message follow them
 
 
@@ -31,8 +32,8 @@ class Faults:
         self.dev = device
         self.rng = np.random.default_rng([seed, 0x5C1F])  # its own stream: noise stays the same
         self.log: list[FaultEvent] = []
-        self._heap: list[tuple[float, int, str, str, Callable[[float], None]]] = []
-        self._seq = 0
+        # Each fault lands on its own instant, whatever time the device runs it at.
+        self.timeline = Timeline(EPS, stamp="due")
         self.drop_pending = 0
         self.corrupt_pending = 0
         self.corrupt_lines = 1
@@ -44,18 +45,17 @@ class Faults:
     def _schedule(
         self, at: float | None, name: str, detail: str, fn: Callable[[float], None]
     ) -> None:
-        t = self.dev.now if at is None else at
-        heapq.heappush(self._heap, (t, self._seq, name, detail, fn))
-        self._seq += 1
-
-    def next_time(self) -> float | None:
-        return self._heap[0][0] if self._heap else None
-
-    def run_due(self, now: float) -> None:
-        while self._heap and self._heap[0][0] <= now + 1e-9:
-            t, _, name, detail, fn = heapq.heappop(self._heap)
+        def fire(t: float) -> None:
             self.log.append(FaultEvent(t, name, detail))
             fn(t)
+
+        self.timeline.at(self.dev.now if at is None else at, fire, name)
+
+    def next_time(self) -> float | None:
+        return self.timeline.next_time()
+
+    def run_due(self, now: float) -> None:
+        self.timeline.run_due(now)
 
     # --- the faults ----------------------------------------------------------------------------
 

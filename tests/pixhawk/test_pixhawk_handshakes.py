@@ -11,11 +11,11 @@ from hypothesis import strategies as st
 from hypothesis.stateful import RuleBasedStateMachine, invariant, rule
 from pymavlink.dialects.v20 import common as M
 
-from emulators.loop import EventLoop
+from emulators.loop import EventLoop, LoopDevice
 from emulators.pixhawk import PixhawkStub, Vehicle
 
 
-class _CaptureLink:
+class _CaptureLink(LoopDevice):
     """A link that keeps what the stub sends, parsed."""
 
     url = "capture"
@@ -34,21 +34,6 @@ class _CaptureLink:
 
     def describe(self) -> dict:
         return {}
-
-    def next_event_time(self) -> None:
-        return None
-
-    def advance(self, now: float) -> None:
-        pass
-
-    def selector_events(self) -> list:
-        return []
-
-    def on_ready(self, fd: int, events: int, now: float) -> None:
-        pass
-
-    def poll_connection(self, now: float) -> None:
-        pass
 
 
 class Handshakes(RuleBasedStateMachine):

@@ -13,6 +13,7 @@ from hypothesis import strategies as st
 from pixhawk_helpers import MavPeer
 from pymavlink.dialects.v20 import common as M
 
+from emulators.loop import LoopDevice
 from emulators.pixhawk import PixhawkStub, Vehicle
 from emulators.pixhawk.frames import rot_z
 
@@ -335,7 +336,7 @@ def test_malformed_bytes_are_counted_and_never_crash(truth_peer):
     assert [m for m in got if m.get_type() == "AUTOPILOT_VERSION"]
 
 
-class _NullLink:
+class _NullLink(LoopDevice):
     url = "null"
     on_bytes = None
     tap = None
@@ -348,21 +349,6 @@ class _NullLink:
 
     def describe(self) -> dict:
         return {}
-
-    def next_event_time(self) -> None:
-        return None
-
-    def advance(self, now: float) -> None:
-        pass
-
-    def selector_events(self) -> list:
-        return []
-
-    def on_ready(self, fd: int, events: int, now: float) -> None:
-        pass
-
-    def poll_connection(self, now: float) -> None:
-        pass
 
 
 _fuzz_stub = PixhawkStub(position_source="truth")
