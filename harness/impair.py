@@ -1,14 +1,14 @@
-"""Impairments the fault catalogue switches on and off: what a scanner sees (extra range noise,
-beam dropouts, things that are not in the floor plan: a person walking through, a wall off the
-alpha grid) and what the MAVLink link carries (lost, corrupted or late messages).
+"""Impairments the fault catalogue switches on and off in what a scanner sees: extra range noise,
+beam dropouts, things that are not in the floor plan (a person walking through, a wall off the
+alpha grid). What the MAVLink link carries (lost, corrupted or late messages) is the stub's
+`companion_filter`, `emulators.pixhawk.impairment.LinkImpairment`.
 
-Both wrap the real thing and stay transparent while nothing is active, so a run without faults
+They wrap the real thing and stay transparent while nothing is active, so a run without faults
 is unchanged by them. Randomness comes from the run's seed.
 """
 
 from __future__ import annotations
 
-import heapq
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -74,99 +74,3 @@ class ImpairedView:
         if self.dropout is not None and self.dropout[1] <= t <= self.dropout[2]:
             r = np.where(self.rng.random(np.shape(r)) < self.dropout[0], np.inf, r)
         return r, weak
-
-
-class LinkImpairment:
-    """Lost, corrupted and late MAVLink messages on the companion link, both ways.
-
-    The stub writes one message per `send`, and the navigator's bytes arrive in the chunks the
-    pty delivers, so loss and corruption act on whole messages going out and on chunks coming in.
-    Latency holds the autopilot's messages back on simulated time (an event of the loop) and keeps
-    their order. Only the way to the navigator is delayed: in lockstep the harness waits for the
-    navigator's answer to each scan, which a delay on the way back would hold forever.
-    """
-
-    def __init__(self, link: object, rng: np.random.Generator) -> None:
-        self.link = link
-        self.rng = rng
-        self.loss = 0.0
-        self.corrupt = 0.0
-        self.latency_s = 0.0
-        self.until = -math.inf
-        self.both_ways = False  # loss and corruption also on what the navigator sends
-        self.lost = 0
-        self.corrupted = 0
-        self._queue: list[tuple[float, int, str, bytes]] = []
-        self._seq = 0
-        self._last_due = -math.inf
-        self._send = link.send  # type: ignore[attr-defined]
-        link.send = self._out  # type: ignore[attr-defined]
-        self._rx: Callable[[bytes, float], None] | None = None
-
-    def wrap_rx(self) -> None:
-        """Call after the stub has attached its receiver to the link."""
-        self._rx = self.link.on_bytes  # type: ignore[attr-defined]
-        self.link.on_bytes = self._in  # type: ignore[attr-defined]
-
-    def _active(self, now: float) -> bool:
-        return now < self.until
-
-    def _spoil(self, data: bytes) -> bytes | None:
-        if self.loss and self.rng.random() < self.loss:
-            self.lost += 1
-            return None
-        if self.corrupt and self.rng.random() < self.corrupt and data:
-            b = bytearray(data)
-            i = int(self.rng.integers(0, len(b)))
-            b[i] ^= 1 << int(self.rng.integers(0, 8))
-            self.corrupted += 1
-            return bytes(b)
-        return data
-
-    def _pass(self, way: str, data: bytes, now: float) -> None:
-        if way == "out":
-            self._send(data, now)
-        elif self._rx is not None:
-            self._rx(data, now)
-
-    def _route(self, way: str, data: bytes, now: float) -> None:
-        active = self._active(now) and (way == "out" or self.both_ways)
-        spoiled = self._spoil(data) if active else data
-        if spoiled is None:
-            return
-        if way == "in":
-            self._pass(way, spoiled, now)
-            return
-        delay = self.latency_s if self._active(now) else 0.0
-        if delay <= 0 and not self._queue:
-            self._pass(way, spoiled, now)
-            return
-        # Late bytes keep their order: none overtakes what is already waiting.
-        due = max(now + delay, self._last_due)
-        self._last_due = due
-        heapq.heappush(self._queue, (due, self._seq, way, spoiled))
-        self._seq += 1
-
-    def _out(self, data: bytes, now: float) -> None:
-        self._route("out", data, now)
-
-    def _in(self, data: bytes, now: float) -> None:
-        self._route("in", data, now)
-
-    # Device protocol: the queue of late bytes is an event source on the loop.
-    def next_event_time(self) -> float | None:
-        return self._queue[0][0] if self._queue else None
-
-    def advance(self, now: float) -> None:
-        while self._queue and self._queue[0][0] <= now + 1e-12:
-            _, _, way, data = heapq.heappop(self._queue)
-            self._pass(way, data, now)
-
-    def selector_events(self) -> list[tuple[int, int]]:
-        return []
-
-    def on_ready(self, fd: int, events: int, now: float) -> None:
-        pass
-
-    def poll_connection(self, now: float) -> None:
-        pass

@@ -14,13 +14,14 @@ import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 
 from emulators.loop import EventLoop, Periodic, SimClock
+from emulators.pixhawk.impairment import LinkImpairment
 from emulators.pixhawk.stub import PixhawkStub
 from emulators.pixhawk.vehicle import AirframeParams, Vehicle
 from emulators.scip.device import ScipDevice
 from harness.devices import DeviceGate, ScannerSpec, scanner_pair
 from harness.faults import FaultSchedule, FaultTargets, ScannerTarget
 from harness.frames import vpe_to_map
-from harness.impair import ImpairedView, LinkImpairment
+from harness.impair import ImpairedView
 from harness.judge import Evidence
 from harness.mission import mission_path_map
 from harness.pilot import Pilot
@@ -96,9 +97,12 @@ class Rig:
         )
         self.vehicle.ground_z = sc.world.floor_m
         self.vehicle.on_crash = self._on_crash
+        # Lost, corrupted or late MAVLink on the navigator's link, when faults switch it on.
+        self.link_impairment = LinkImpairment(np.random.default_rng(_seed(seed, "link")))
         self.stub = PixhawkStub(
             self.vehicle,
             companion=f"serial:{link_dir / 'ttyS1'}",
+            companion_filter=self.link_impairment,
             gcs=gcs,
             position_source="truth" if sc.estimate_only else position_source,
             on_companion_message=self._on_nav_message,
@@ -119,9 +123,6 @@ class Rig:
                                    np.random.default_rng(_seed(seed, "view_h")))
         self.view_v = ImpairedView(ScannerView(sc.world, a.lidar_v, self.vehicle.pose_at),
                                    np.random.default_rng(_seed(seed, "view_v")))
-        self.link_impairment = LinkImpairment(self.stub.links[0].link, np.random.default_rng(_seed(seed, "link")))
-        self.link_impairment.wrap_rx()
-        self.loop.add(self.link_impairment)
         self.lidar_h, self.lidar_v = scanner_pair(
             self.loop, self.clock, link_dir,
             ScannerSpec(sc.devices.lidar_h.model, self.view_h, self._on_scan_h, _seed(seed, "lidar_h")),

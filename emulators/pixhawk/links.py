@@ -22,10 +22,11 @@ import socket
 from collections.abc import Callable
 from typing import Protocol
 
-from emulators.loop import LoopDevice
+from emulators.loop import Device, LoopDevice
 from emulators.pty import PtyPort
 
 Tap = Callable[[str, bytes, float], None]
+Deliver = Callable[[bytes, float], None]  # bytes and the simulated time they pass at
 
 
 class Link(Protocol):
@@ -48,6 +49,17 @@ class Link(Protocol):
     def on_ready(self, fd: int, events: int, now: float) -> None: ...
 
     def poll_connection(self, now: float) -> None: ...
+
+
+class LinkFilter(Device, Protocol):
+    """Something the stub's bytes pass through on one link (an impairment): `out` gets what the
+    stub sends and calls `send` with what goes on the wire (now, later or never), `into` gets
+    what arrived and calls `deliver` with what the stub should read. It is a device of the loop
+    too, so it can act later (`LoopDevice` gives the no-op defaults)."""
+
+    def out(self, data: bytes, now: float, send: Deliver) -> None: ...
+
+    def into(self, data: bytes, now: float, deliver: Deliver) -> None: ...
 
 
 class LinkError(ValueError):

@@ -8,7 +8,7 @@ from dataclasses import dataclass, field
 
 from pymavlink.dialects.v20 import common as mavlink
 
-from emulators.pixhawk.links import Link
+from emulators.pixhawk.links import Link, LinkFilter
 
 M = mavlink
 SYSID, COMPID = 1, 1
@@ -32,9 +32,11 @@ class LinkState:
     """One link with its own MAVLink encoder (sequence numbers are per link, as in PX4), its
     own parser, its peers, and its streams."""
 
-    def __init__(self, link: Link, kind: str, rates_hz: dict[int, float], now: float) -> None:
+    def __init__(self, link: Link, kind: str, rates_hz: dict[int, float], now: float,
+                 filter: LinkFilter | None = None) -> None:
         self.link = link
         self.kind = kind  # "companion" | "gcs"
+        self.filter = filter  # what the bytes pass through both ways (an impairment), if any
         self.mav = M.MAVLink(None, srcSystem=SYSID, srcComponent=COMPID)
         self.parser = M.MAVLink(None, srcSystem=SYSID, srcComponent=COMPID)
         self.parser.robust_parsing = True
@@ -42,6 +44,13 @@ class LinkState:
         self.intervals: dict[int, float] = {k: 1.0 / v for k, v in rates_hz.items()}
         self.next_due: dict[int, float] = {k: now for k in rates_hz}
         self.tx_counts: Counter = Counter()
+
+    def transmit(self, data: bytes, now: float) -> None:
+        """Bytes to the wire, through the filter if there is one."""
+        if self.filter is None:
+            self.link.send(data, now)
+        else:
+            self.filter.out(data, now, self.link.send)
 
     def set_interval(self, msg_id: int, interval_s: float | None, now: float) -> None:
         if interval_s is None:

@@ -21,7 +21,9 @@ the world converted at the boundary (`frames.py`), like SITL with a perfect sens
 
 Time: everything is stamped with simulated time given by the event loop (`advance`, `on_ready`);
 time_boot_ms is simulated milliseconds since the start. Call `attach(loop)` to add the vehicle,
-the links and the stub to an EventLoop (in that order, so each step's physics runs first).
+the links, the stub and the links' filters to an EventLoop (in that order, so each step's
+physics runs first). A `companion_filter` (e.g. `impairment.LinkImpairment`) sees every byte of
+the companion link both ways; the link's tap records what is on the wire, after the filter.
 """
 
 from __future__ import annotations
@@ -35,7 +37,7 @@ os.environ.setdefault("MAVLINK20", "1")  # before any pymavlink.mavutil import (
 import numpy as np  # noqa: E402
 from pymavlink.dialects.v20 import common as mavlink  # noqa: E402
 
-from emulators.loop import LoopDevice  # noqa: E402
+from emulators.loop import Device, EventLoop, LoopDevice  # noqa: E402
 from emulators.pixhawk import commands, flight, handlers, modes, streams  # noqa: E402
 from emulators.pixhawk.control import PositionController, Setpoint  # noqa: E402
 from emulators.pixhawk.estimator import VisionEstimator  # noqa: E402
@@ -46,7 +48,7 @@ from emulators.pixhawk.frames import (  # noqa: E402
     rates_flu_to_frd,
     yaw_enu_to_ned,
 )
-from emulators.pixhawk.links import Link, Tap, make_link  # noqa: E402
+from emulators.pixhawk.links import Link, LinkFilter, Tap, make_link  # noqa: E402
 from emulators.pixhawk.linkstate import COMPID, SYSID, Counters, LinkState  # noqa: E402
 from emulators.pixhawk.params import ParamTable, encode_value  # noqa: E402
 from emulators.pixhawk.vehicle import Vehicle  # noqa: E402
@@ -68,6 +70,7 @@ class PixhawkStub(LoopDevice):
         params: dict[str, float | int] | None = None,
         on_companion_message: Callable[[mavlink.MAVLink_message, float], None] | None = None,
         tap: Tap | dict[str, Tap] | None = None,
+        companion_filter: LinkFilter | None = None,
         seed: int = 0,
         start_time: float = 0.0,
     ) -> None:
@@ -91,7 +94,7 @@ class PixhawkStub(LoopDevice):
                 continue
             link_tap = tap.get(kind) if isinstance(tap, dict) else tap
             link = make_link(spec, tap=link_tap) if isinstance(spec, str) else spec
-            self.add_link(link, kind, rates)
+            self.add_link(link, kind, rates, companion_filter if kind == "companion" else None)
         # Autopilot state.
         self.armed = False
         self.main_mode, self.sub_mode = modes.AUTO, modes.AUTO_LOITER  # PX4 boots in HOLD
@@ -115,21 +118,31 @@ class PixhawkStub(LoopDevice):
 
     # --- composition ---------------------------------------------------------------------------
 
-    def add_link(self, link: Link, kind: str, rates: dict[int, float] | None = None) -> LinkState:
+    def add_link(self, link: Link, kind: str, rates: dict[int, float] | None = None,
+                 filter: LinkFilter | None = None) -> LinkState:
+        """Serve `link`; with `filter`, every byte each way passes through it (`LinkFilter`)."""
         rates = rates if rates is not None else (
             streams.COMPANION_RATES_HZ if kind == "companion" else streams.GCS_RATES_HZ)
-        lk = LinkState(link, kind, rates, self.now)
-        link.on_bytes = lambda data, now, lk=lk: self.on_bytes(lk, data, now)
+        lk = LinkState(link, kind, rates, self.now, filter)
+
+        def deliver(data: bytes, now: float) -> None:
+            self.on_bytes(lk, data, now)
+
+        if filter is None:
+            link.on_bytes = deliver
+        else:
+            link.on_bytes = lambda data, now: filter.into(data, now, deliver)
         self.links.append(lk)
         return lk
 
-    def devices(self) -> list:
-        """Everything to add to the EventLoop, physics first."""
-        return [self.vehicle, *[lk.link for lk in self.links], self]
+    def devices(self) -> list[Device]:
+        """Everything to add to the EventLoop: physics first, the links' filters last."""
+        filters = [lk.filter for lk in self.links if lk.filter is not None]
+        return [self.vehicle, *[lk.link for lk in self.links], self, *filters]
 
-    def attach(self, loop: object) -> None:
+    def attach(self, loop: EventLoop) -> None:
         for d in self.devices():
-            loop.add(d)  # type: ignore[attr-defined]
+            loop.add(d)
 
     def describe(self) -> dict:
         return {lk.kind: lk.link.describe() for lk in self.links}
@@ -180,7 +193,7 @@ class PixhawkStub(LoopDevice):
             return
         lk.mav.seq = (lk.mav.seq + 1) % 256
         lk.tx_counts[msg.get_msgId()] += 1
-        lk.link.send(bytes(buf), now)
+        lk.transmit(bytes(buf), now)
 
     def send_message(self, lk: LinkState, msg_id: int, now: float) -> bool:
         """Build and send one message by id (a stream tick or REQUEST_MESSAGE)."""
