@@ -1,8 +1,11 @@
 """The devices of one log replay on one lockstep loop: the replayed horizontal scanner, a
 URG-04LX that sees a flat floor at a fixed height (the navigator needs a vertical scanner too),
 and a passive Pixhawk stub (position source "vision", on the ground, never armed) that takes the
-estimates and streams attitude zeros. Time holds after each scan until the navigator's
-VISION_POSITION_ESTIMATE, so every recorded scan is answered once, whatever this machine's speed.
+estimates and reports the log's attitude and yaw rate (`motion`), or says it has no gyro when the
+log has neither IMU nor odometry or they are withheld (docs/CONTRACT.md, "An autopilot without a
+gyro"). Time holds after each scan until the navigator's VISION_POSITION_ESTIMATE, so every
+recorded scan is answered once, whatever this machine's speed. Every link's bytes, the scans and
+the estimates go to the recorder.
 
 An estimate is stamped with the recorded time of the scan it answers moved to the moment the
 sweep passed the scanner's front (the log stamps the first beam or the last, the navigator
@@ -11,18 +14,22 @@ estimates the pose at the front).
 
 from __future__ import annotations
 
+import inspect
 from pathlib import Path
 
+import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 
 from emulators.loop import EventLoop, SimClock
 from emulators.pixhawk.stub import PixhawkStub
-from emulators.pixhawk.vehicle import Vehicle
+from emulators.pixhawk.vehicle import Vehicle, VehicleState
 from harness.devices import LINK_FILES, DeviceGate, ScannerSpec, scanner_pair
 from harness.frames import MOUNT_V, vpe_to_map
+from harness.logreplay.motion import LogMotion
 from harness.logreplay.scanner import LogSource, scanner_model
 from harness.logs import LaserLog
 from harness.raycast import ScannerView
+from harness.record import ESTIMATE, Recorder
 from harness.session import END_OF_LOG, End
 from harness.trajectory import Trajectory
 from harness.world.model import World
@@ -34,11 +41,25 @@ FLOOR_HEIGHT_M = 1.0
 FLOOR_WORLD = World(name="flat floor", floor_m=0.0, ceiling_m=1000.0)
 
 
+def _gyro_keyword(has_gyro: bool) -> dict[str, bool]:
+    """`has_gyro` for the stub, when it takes it (it then says "no gyro" in SYS_STATUS,
+    HIGHRES_IMU and ATTITUDE). A stub without the keyword reports the plant's zero rates, as
+    before it had one."""
+    if "has_gyro" in inspect.signature(PixhawkStub).parameters:
+        return {"has_gyro": has_gyro}
+    return {}
+
+
+STUB_SAYS_NO_GYRO = "has_gyro" in inspect.signature(PixhawkStub).parameters
+
+
 class LogBench:
     """A bench (harness.session.Bench) replaying `log`; the navigator is started by the session."""
 
-    def __init__(self, log: LaserLog, link_dir: Path, stall_timeout_s: float = STALL_TIMEOUT_S) -> None:
+    def __init__(self, log: LaserLog, link_dir: Path, stall_timeout_s: float = STALL_TIMEOUT_S,
+                 recorder: Recorder | None = None, sensors: bool = True) -> None:
         self.log = log
+        self.rec = recorder
         self.stall_timeout_s = stall_timeout_s
         self.clock = SimClock()
         self.loop = EventLoop(self.clock, mode="lockstep")
@@ -47,14 +68,26 @@ class LogBench:
         self.est_rows: dict[int, tuple[float, float, float, float, float]] = {}
         self._scan_k: int | None = None
         self._answers = 0
+        self.motion = LogMotion(log, 60.0 / self.model.scan_rpm) if sensors else None
+        self.has_gyro = self.motion is not None and self.motion.has_gyro
         self.vehicle = Vehicle(start=(0.0, 0.0, 0.0, 0.0))
+        self.vehicle.on_step = self._on_step
         self.stub = PixhawkStub(self.vehicle, companion=f"serial:{link_dir / LINK_FILES['mavlink']}",
-                                position_source="vision", on_companion_message=self._on_nav_message)
+                                position_source="vision", on_companion_message=self._on_nav_message,
+                                **_gyro_keyword(self.has_gyro))
+        if self.rec is not None:
+            rec = self.rec
+            self.stub.links[0].link.tap = lambda d, b, t: rec.raw("mavlink", d, t, b)
         self.stub.attach(self.loop)
         floor = ScannerView.fixed(FLOOR_WORLD, MOUNT_V, (0.0, 0.0, FLOOR_HEIGHT_M, 0.0, 0.0, 0.0))
         self.lidar_h, self.lidar_v = scanner_pair(
             self.loop, self.clock, link_dir, ScannerSpec(self.model, self.source, self._on_scan),
             ScannerSpec("URG-04LX", floor), instant=True)
+        if self.rec is not None:
+            rec = self.rec
+            self.lidar_h.port.tap = lambda d, b, t: rec.raw("lidar_h", d, t, b)
+            self.lidar_v.port.tap = lambda d, b, t: rec.raw("lidar_v", d, t, b)
+        self.scan_sim_t: dict[int, float] = {}  # scan index -> simulated time it was written
         self.mavlink_path = self.stub.links[0].link.path
         self._gate = DeviceGate(self.loop, self.lidar_h, self.lidar_v, self.stub, stall_timeout_s * 4)
         m, period = self.model, log.period_s()
@@ -102,6 +135,12 @@ class LogBench:
         if k >= len(self.log):
             return  # past the end: nothing recorded to answer
         self._scan_k = k
+        self.scan_sim_t[k] = now
+        if self.rec is not None:
+            s = self.log.scans[k]
+            r = s.valid_ranges()
+            self.rec.laser_scan("/lidar_h/scan", now, "lidar_h", s.angle_min, s.angle_max,
+                                np.where(np.isfinite(r), r, 0.0).tolist())
         n0 = self._answers
         self.loop.hold(lambda: self._answers > n0, self.stall_timeout_s, f"scan {k}")
 
@@ -114,6 +153,19 @@ class LogBench:
             # Stamped with the recorded time of the scan it answers.
             t = self.log.scans[k].t + self.front_delay_s
             self.est_rows[k] = (t, *vpe_to_map(msg.x, msg.y, msg.z, msg.yaw))
+            if self.rec is not None:
+                _, x, y, z, yaw = self.est_rows[k]
+                self.rec.pose(ESTIMATE, now, "map", (x, y, z), (0.0, 0.0, yaw))
+
+    def _on_step(self, state: VehicleState) -> None:
+        # The gyro and attitude of the revolution now being measured (harness/pilot.py sets the
+        # reported rates the same way). Without a gyro source the stub itself says "no gyro"
+        # (has_gyro=False): the plant's zeros are never reported as a measurement.
+        j = self.source.served
+        if self.motion is None or not self.has_gyro:
+            return
+        state.roll, state.pitch = self.motion.attitude(j)
+        state.rates = np.array([0.0, 0.0, self.motion.yaw_rate(j)])
 
     def estimate(self) -> Trajectory:
         return Trajectory.from_rows([self.est_rows[k] for k in sorted(self.est_rows)])

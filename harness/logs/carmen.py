@@ -7,11 +7,14 @@
     RAWLASERn type start_angle fov resolution max_range accuracy remission_mode
         n r1..rn m e1..em timestamp hostname logger_timestamp
 
+    ODOM x y theta tv rv accel timestamp hostname logger_timestamp
+
 The reference poses are the laser pose fields (x y theta): in a corrected log (a gmapping or
 scan-matcher output, .clf) those are the corrected poses; in a raw log they are odometry, which
 is no reference, so a raw log replays but its score says little. Which laser to replay: `topic`
 names a line keyword (FLASER, ROBOTLASER1, ...); by default ROBOTLASERn (it carries the beam
-geometry), else FLASER, else RAWLASERn, whichever comes first in the file.
+geometry), else FLASER, else RAWLASERn, whichever comes first in the file. ODOM lines are the
+wheel odometry (lines stamped 0, which some loggers write between real ones, are dropped).
 """
 
 from __future__ import annotations
@@ -142,6 +145,16 @@ def _rawlaser(ln: _Line) -> tuple[Scan, tuple[float, float, float] | None]:
     return Scan(t, start, res, 0.0, max_range, r), None
 
 
+def _odom(ln: _Line) -> tuple[float, float, float, float]:
+    x, y, th = ln.floats("the pose x y theta", 3)
+    ln.floats("tv rv accel", 3)
+    (t,) = ln.floats("the timestamp")
+    ln.take("the hostname")
+    ln.floats("the logger timestamp")
+    ln.done()
+    return (t, x, y, th)
+
+
 def _parse(ln: _Line) -> tuple[Scan, tuple[float, float, float] | None]:
     kw = ln.words[0]
     if kw in ("FLASER", "RLASER"):
@@ -158,10 +171,13 @@ def read_carmen(path: Path, topic: str | None = None) -> LaserLog:
     except OSError as e:
         raise LogError(f"{path}: cannot read: {e.strerror or e}") from None
     lines: dict[str, list[tuple[int, list[str]]]] = {}
+    odom: list[tuple[float, float, float, float]] = []
     for lineno, line in enumerate(text.splitlines(), 1):
         words = line.split()
         if words and LASER_KEYWORD.match(words[0]):
             lines.setdefault(words[0], []).append((lineno, words))
+        elif words and words[0] == "ODOM":
+            odom.append(_odom(_Line(path, lineno, words)))
     if topic is not None:
         if not LASER_KEYWORD.match(topic):
             raise LogError(f"{path}: {topic!r} is not a CARMEN laser keyword "
@@ -184,6 +200,9 @@ def read_carmen(path: Path, topic: str | None = None) -> LaserLog:
         if pose is not None:
             poses.append((scan.t, *pose))
     log = LaserLog(path, scans, scan_topic=keyword)
+    o = np.asarray([r for r in odom if r[0] > 0], dtype=float).reshape(-1, 4)
+    if len(o) >= 2:
+        log.odometry, log.odometry_topic = o, "ODOM lines"
     p = np.asarray(poses, dtype=float).reshape(-1, 4)
     # A logger without a pose source writes zeros: that is no reference.
     if len(p) and np.any(p[:, 1:] != 0.0):

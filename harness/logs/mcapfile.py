@@ -111,8 +111,10 @@ def read_mcap(path: Path, topic: str | None = None) -> LaserLog:
         pose_topic = ros.pick_pose_topic([
             t for t, k in kinds.items()
             if (k in ros.POSE_TYPES or k in FOX_POSES) and "estimate" not in t.lower()])
+        odom_topic = ros.pick_odometry_topic([t for t, k in kinds.items() if k == ros.ODOMETRY], pose_topic)
+        imu_topic = next(iter(sorted(t for t, k in kinds.items() if k == ros.IMU)), None)
         tf_topics = [t for t, k in kinds.items() if k in ros.TF_TYPES]
-        wanted = [scan_topic, *tf_topics, *([pose_topic] if pose_topic else [])]
+        wanted = [scan_topic, *tf_topics, *(t for t in (pose_topic, odom_topic, imu_topic) if t)]
         dec = _Decoder()
         for ch in summary.channels.values():
             sch = summary.schemas.get(ch.schema_id)
@@ -124,6 +126,8 @@ def read_mcap(path: Path, topic: str | None = None) -> LaserLog:
                                    f"{sch.name}: {e}") from None
         scans: list[Scan] = []
         poses: list[tuple[float, float, float, float]] = []
+        odom: list[tuple[float, float, float, float]] = []
+        imu: list[tuple[float, float, float, float]] = []
         chains: dict[tuple[str, str], list] = {}
         frame = ""
         try:
@@ -141,6 +145,10 @@ def read_mcap(path: Path, topic: str | None = None) -> LaserLog:
                             frame = frame or m.header.frame_id  # type: ignore[attr-defined]
                         elif ch.topic == pose_topic:
                             poses.append(ros.pose_row(m, kind, msg.log_time))
+                        elif ch.topic == odom_topic:
+                            odom.append(ros.pose_row(m, ros.ODOMETRY, msg.log_time))
+                        elif ch.topic == imu_topic:
+                            imu.append(ros.imu_row(m, msg.log_time))
                         else:
                             for parent, child, row in ros.tf_rows(m, msg.log_time):
                                 chains.setdefault((parent, child), []).append(row)
@@ -155,6 +163,7 @@ def read_mcap(path: Path, topic: str | None = None) -> LaserLog:
     # Our recorder writes a scan when its revolution ends (harness/rig.py); ROS stamps the first beam.
     stamp = "end" if kinds[scan_topic] == FOX_SCAN else "first"
     log = LaserLog(path, scans, notes=notes, scan_topic=scan_topic, stamp=stamp, alpha_deg=alpha)
+    ros.add_sensors(log, odom, odom_topic, imu, imu_topic)
     if poses:
         log.poses, log.pose_topic = np.asarray(poses, dtype=float), pose_topic or ""
     elif (got := ros.pick_tf(chains, frame)) is not None:

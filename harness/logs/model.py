@@ -1,5 +1,6 @@
-"""A recording of laser scans as the replay needs it: the scans, their geometry and stamps, and
-the reference poses where the log has them."""
+"""A recording of laser scans as the replay needs it: the scans, their geometry and stamps, the
+reference poses where the log has them, and the other sensors a navigator may use (wheel
+odometry, an IMU's attitude and yaw rate)."""
 
 from __future__ import annotations
 
@@ -60,6 +61,12 @@ class LaserLog:
     # The wall grid angle, when the recording says it (our own recordings' navigator metadata).
     alpha_deg: float | None = None
     notes: list[str] = field(default_factory=list)
+    # Wheel odometry (N, 4): t, x, y, yaw in its own frame; and its source ("ODOM lines", a topic).
+    odometry: np.ndarray | None = None
+    odometry_topic: str = ""
+    # IMU (N, 4): t, roll, pitch (nan where the IMU gives no orientation), yaw rate (rad/s, CCW).
+    imu: np.ndarray | None = None
+    imu_topic: str = ""
 
     def __len__(self) -> int:
         return len(self.scans)
@@ -75,7 +82,8 @@ class LaserLog:
         dt = np.diff([s.t for s in self.scans])
         p = float(np.median(dt))
         if not p > 0:
-            raise LogError(f"{self.source}: scan timestamps do not advance (median step {p} s)")
+            raise LogError(f"{self.source}: scan timestamps do not advance (median step {p} s); "
+                           "replay in file order with --timestamps scan-order RATE")
         return p
 
     def check(self) -> LaserLog:
@@ -95,7 +103,100 @@ class LaserLog:
                 raise LogError(f"{self.source}: scan {i} at t={s.t:.6f} changes the beam geometry")
         if not first.angle_increment > 0 or not math.isfinite(first.angle_increment):
             raise LogError(f"{self.source}: angle increment {first.angle_increment!r} is not usable")
+        self.poses = _time_ordered(self.poses)
+        self.odometry = _time_ordered(self.odometry)
+        self.imu = _time_ordered(self.imu)
+        return self
+
+    def in_scan_order(self, rate_hz: float) -> LaserLog:
+        """The log with broken stamps (rounded, stuck, out of order) replaced: scan k of the file
+        at k / rate_hz; reference poses matched to scans by index when there is one per scan,
+        else dropped (nothing else ties them to a scan). Odometry and IMU stamps share the
+        scans' defect, so they are withheld. Call before `check` (which sorts by time)."""
+        n = len(self.scans)
+        t = np.arange(n) / rate_hz
+        for k, s in enumerate(self.scans):
+            s.t = float(t[k])
         if self.poses is not None:
             p = np.asarray(self.poses, dtype=float).reshape(-1, 4)
-            self.poses = p[np.argsort(p[:, 0], kind="stable")] if len(p) else None
+            if len(p) == n:
+                p = p.copy()
+                p[:, 0] = t
+                self.poses = p
+            else:
+                self.notes.append(f"--timestamps scan-order: {len(p)} reference poses for {n} "
+                                  "scans cannot be matched by index: not scored")
+                self.poses, self.pose_topic = None, ""
+        if self.odometry is not None or self.imu is not None:
+            self.notes.append("--timestamps scan-order: odometry and IMU withheld (their stamps "
+                              "cannot be matched to the scans)")
+        self.odometry = self.imu = None
+        self.odometry_topic = self.imu_topic = ""
         return self
+
+    def window(self, start: Bound | None, end: Bound | None) -> LaserLog:
+        """The scans from `start` up to `end` (seconds from the first scan, or scan indices; see
+        `Bound`), with the other streams cut to the same time span. Call after `check`."""
+        t0 = self.scans[0].t
+        ts = np.array([s.t for s in self.scans])
+        keep = np.ones(len(ts), dtype=bool)
+        idx = np.arange(len(ts))
+        if start is not None:
+            keep &= (idx >= start.value) if start.index else (ts - t0 >= start.value - 1e-9)
+        if end is not None:
+            keep &= (idx < end.value) if end.index else (ts - t0 <= end.value + 1e-9)
+        scans = [s for s, k in zip(self.scans, keep, strict=True) if k]
+        if len(scans) < 2:
+            raise LogError(f"{self.source}: --start/--end keep {len(scans)} of {len(self.scans)} "
+                           "scans; a replay needs at least 2")
+        lo, hi = scans[0].t, scans[-1].t
+        margin = 1.0  # seconds of the other streams kept either side (interpolation near the ends)
+        self.scans = scans
+        self.poses = _between(self.poses, lo, hi, margin)
+        self.odometry = _between(self.odometry, lo, hi, margin)
+        self.imu = _between(self.imu, lo, hi, margin)
+        if self.poses is None:
+            self.pose_topic = ""
+        if self.odometry is None:
+            self.odometry_topic = ""
+        if self.imu is None:
+            self.imu_topic = ""
+        return self
+
+
+@dataclass(frozen=True)
+class Bound:
+    """One end of `--start`/`--end`: seconds from the first scan, or (`index`) a scan index."""
+
+    value: float
+    index: bool = False
+
+    @staticmethod
+    def parse(text: str) -> Bound:
+        """`12.5` or `12.5s`: seconds from the first scan; `300scan`: scan index 300."""
+        raw = text.strip().lower()
+        index = raw.endswith("scan")
+        num = raw[:-4] if index else raw.removesuffix("s")
+        try:
+            v = int(num) if index else float(num)
+        except ValueError:
+            raise ValueError(f"{text!r}: expected seconds from the first scan (12.5) or a scan "
+                             "index with the suffix 'scan' (300scan)") from None
+        if not (math.isfinite(v) and v >= 0):
+            raise ValueError(f"{text!r}: must be 0 or more")
+        return Bound(float(v), index)
+
+
+def _time_ordered(a: np.ndarray | None) -> np.ndarray | None:
+    if a is None:
+        return None
+    p = np.asarray(a, dtype=float)
+    p = p.reshape(-1, p.shape[-1]) if p.ndim else p.reshape(0, 1)
+    return p[np.argsort(p[:, 0], kind="stable")] if len(p) else None
+
+
+def _between(a: np.ndarray | None, lo: float, hi: float, pad: float) -> np.ndarray | None:
+    if a is None:
+        return None
+    a = a[(a[:, 0] >= lo - pad) & (a[:, 0] <= hi + pad)]
+    return a if len(a) else None

@@ -1,5 +1,5 @@
-"""What the ROS readers (bag and MCAP) share: message type names, LaserScan and pose messages
-decoded by the rosbags typestore into `Scan`s and pose rows, and the choice of topics."""
+"""What the ROS readers (bag and MCAP) share: message type names, LaserScan, pose, odometry and
+IMU messages decoded by the rosbags typestore into `Scan`s and rows, and the choice of topics."""
 
 from __future__ import annotations
 
@@ -8,12 +8,13 @@ from pathlib import Path
 
 import numpy as np
 
-from harness.logs.model import LogError, Scan
+from harness.logs.model import LaserLog, LogError, Scan
 
 LASER_SCAN = "sensor_msgs/msg/LaserScan"
 ODOMETRY = "nav_msgs/msg/Odometry"
 POSE_STAMPED = "geometry_msgs/msg/PoseStamped"
 TF_TYPES = ("tf2_msgs/msg/TFMessage", "tf/msg/tfMessage")
+IMU = "sensor_msgs/msg/Imu"
 POSE_TYPES = (ODOMETRY, POSE_STAMPED)
 # Topic names that say "this is the reference", best first, when a log has several pose topics.
 REFERENCE_HINTS = ("truth", "ground", "reference", "gt", "mocap", "vicon", "map", "pose", "odom")
@@ -116,3 +117,34 @@ def pick_tf(chains: dict[tuple[str, str], list[tuple[float, float, float, float]
             if rows:
                 return f"tf {parent} -> {child}", np.asarray(rows, dtype=float)
     return None
+
+
+def imu_row(msg: object, log_ns: int) -> tuple[float, float, float, float]:
+    """(t, roll, pitch, yaw rate) of an Imu message; roll and pitch nan when it says it has no
+    orientation (orientation_covariance[0] == -1, REP-145) or the quaternion is zero."""
+    q = msg.orientation  # type: ignore[attr-defined]
+    qx, qy, qz, qw = (float(getattr(q, k)) for k in ("x", "y", "z", "w"))
+    cov = np.asarray(msg.orientation_covariance, dtype=float)  # type: ignore[attr-defined]
+    roll = pitch = math.nan
+    if not (len(cov) and cov[0] == -1.0) and qx * qx + qy * qy + qz * qz + qw * qw > 0.5:
+        roll = math.atan2(2.0 * (qw * qx + qy * qz), 1.0 - 2.0 * (qx * qx + qy * qy))
+        pitch = math.asin(max(-1.0, min(1.0, 2.0 * (qw * qy - qz * qx))))
+    wz = float(msg.angular_velocity.z)  # type: ignore[attr-defined]
+    return (stamp_s(msg.header, log_ns), roll, pitch, wz)  # type: ignore[attr-defined]
+
+
+def pick_odometry_topic(topics: list[str], reference: str | None) -> str | None:
+    """The wheel odometry: an Odometry topic that is not the reference, "odom" in its name first."""
+    rest = sorted(t for t in topics if t != reference)
+    if not rest:
+        return None
+    return sorted(rest, key=lambda t: "odom" not in t.lower())[0]
+
+
+def add_sensors(log: LaserLog, odom: list, odom_topic: str | None, imu: list,
+                imu_topic: str | None) -> None:
+    """Attach the odometry and IMU rows read from their topics (at least two of each)."""
+    if len(odom) >= 2 and odom_topic:
+        log.odometry, log.odometry_topic = np.asarray(odom, dtype=float), odom_topic
+    if len(imu) >= 2 and imu_topic:
+        log.imu, log.imu_topic = np.asarray(imu, dtype=float), imu_topic
