@@ -4,6 +4,11 @@ and the device's state matches the model. The device must never crash.
 
 Counted streams run on by themselves in real time, so whatever depends on whether one has ended
 yet (laser state, BM, GD) first reads the stream to its end.
+
+How many scans arrive before a reply depends on the machine's speed, so the model's `stream` may
+end during any reply. What Hypothesis may choose must not depend on that (a replayed example
+would draw differently: FlakyStrategyDefinition), so the precondition of `read_scans` reads
+`stream_open`, which only the client's own commands change.
 """
 
 from __future__ import annotations
@@ -46,6 +51,8 @@ class ScipMachine(RuleBasedStateMachine):
         self.bitrate = self.dev.model.default_bitrate
         self.hs = False
         self.stream: dict | None = None  # {"cmd": bytes, "count": int, "remaining": int}
+        # A stream was acknowledged and not since stopped or read to its end by the client.
+        self.stream_open = False
 
     def teardown(self) -> None:
         try:
@@ -88,6 +95,7 @@ class ScipMachine(RuleBasedStateMachine):
     def _finish_stream(self) -> None:
         while self.stream is not None and self.stream["count"]:
             self._scan(parse_reply(self.client.read_message()))
+        self.stream_open = self.stream is not None  # only an unlimited stream is still running
 
     # --- rules ------------------------------------------------------------------------------------
 
@@ -145,13 +153,14 @@ class ScipMachine(RuleBasedStateMachine):
             return
         if cmd in (b"QT", b"RS"):
             assert r.status == b"00"
-            self.stream, self.laser = None, False
+            self.stream, self.laser, self.stream_open = None, False, False
             if cmd == b"RS":
                 self.bitrate = self.dev.model.default_bitrate
         elif cmd == b"TM0":
             assert r.status == (b"02" if self.time_adjust else b"00")
             if not self.time_adjust:
                 self.stream, self.laser, self.time_adjust = None, False, True
+                self.stream_open = False
         else:
             assert r.status == (b"00" if self.time_adjust else b"03")
             self.time_adjust = False
@@ -199,8 +208,9 @@ class ScipMachine(RuleBasedStateMachine):
         assert r.status == b"00" and r.lines == []
         self.stream = {"cmd": cmd, "count": count, "remaining": count}
         self.laser = True
+        self.stream_open = True
 
-    @precondition(lambda self: self.stream is not None)
+    @precondition(lambda self: self.stream_open)
     @rule(n=st.integers(1, 3))
     def read_scans(self, n: int) -> None:
         for _ in range(n):
@@ -244,7 +254,7 @@ class ScipMachine(RuleBasedStateMachine):
         # The device must see the hang-up before the next client opens, or there was none.
         self.runner.wait_for(lambda: not self.dev.port.connected)
         self.client = Client(self.dev.port.path)
-        self.stream, self.laser = None, False
+        self.stream, self.laser, self.stream_open = None, False, False
 
     # --- invariants -------------------------------------------------------------------------------
 
