@@ -1,9 +1,10 @@
-"""The autopilot as its helpers see it: the state and operations `commands`, `flight`,
-`handlers` and `streams` use, as a Protocol. `PixhawkStub` satisfies it; the helpers import only
+"""The autopilot as its helpers see it: the state and operations `commands`, `dispatch`,
+`flight`, `handlers` and `streams` use, as a Protocol. `PixhawkStub` satisfies it; the helpers import only
 this, so the stub sits on top of them and nothing below imports the stub."""
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Protocol
 
 import numpy as np
@@ -21,6 +22,8 @@ class Autopilot(FailureHost, Protocol):
     counters: Counters
     links: list[LinkState]
     t_boot: float
+    on_companion_message: Callable[[Message, float], None] | None
+    last_handler_error: str
     # Modes, arming and the setpoint the outer loop tracks (flight.py).
     armed: bool
     main_mode: int
@@ -35,8 +38,12 @@ class Autopilot(FailureHost, Protocol):
     pos_lost_since: float | None
     reject_offboard_until: float
 
-    # Sending.
+    # Sending and receiving.
     def send(self, lk: LinkState, msg: Message, now: float) -> None: ...
+
+    def send_heartbeat(self, now: float, only: LinkState | None = None) -> None: ...
+
+    def handle(self, lk: LinkState, m: Message, now: float) -> None: ...
 
     def send_message(self, lk: LinkState, msg_id: int, now: float) -> bool: ...
 

@@ -38,7 +38,7 @@ import numpy as np  # noqa: E402
 from pymavlink.dialects.v20 import common as mavlink  # noqa: E402
 
 from emulators.loop import Device, EventLoop, LoopDevice  # noqa: E402
-from emulators.pixhawk import commands, flight, handlers, modes, streams  # noqa: E402
+from emulators.pixhawk import dispatch, flight, modes, streams  # noqa: E402
 from emulators.pixhawk.control import PositionController, Setpoint  # noqa: E402
 from emulators.pixhawk.estimator import VisionEstimator  # noqa: E402
 from emulators.pixhawk.failures import FailureState  # noqa: E402
@@ -233,68 +233,18 @@ class PixhawkStub(LoopDevice):
     # --- receiving -----------------------------------------------------------------------------
 
     def on_bytes(self, lk: LinkState, data: bytes, now: float) -> None:
+        """Bytes that arrived on `lk` (after its filter): parsed and dispatched (dispatch.py)."""
         self.now = max(self.now, now)
-        try:
-            msgs = lk.parser.parse_buffer(data) or []
-        except Exception:  # noqa: BLE001 - never crash on bytes; resynchronise
-            self.counters.bad_frames += 1
-            lk.parser = M.MAVLink(None, srcSystem=SYSID, srcComponent=COMPID)
-            lk.parser.robust_parsing = True
-            return
-        for m in msgs:
-            if isinstance(m, (M.MAVLink_bad_data, M.MAVLink_unknown)):
-                self.counters.bad_frames += 1
-                self.counters.bad_bytes += len(m.data)
-                continue
-            try:
-                self.handle(lk, m, now)
-            except Exception as e:  # noqa: BLE001 - a message that breaks a handler is bad input
-                self.counters.handler_errors += 1
-                self.last_handler_error = f"{m.get_type()}: {e!r}"
+        dispatch.on_bytes(self, lk, data, now)
 
     def handle(self, lk: LinkState, m: mavlink.MAVLink_message, now: float) -> None:
         """Dispatch one valid message (also the entry point for in-process tests)."""
-        src = (m.get_srcSystem(), m.get_srcComponent())
-        if src == (SYSID, COMPID):
-            return  # our own echo
-        self.counters.messages += 1
-        mtype = m.get_type()
-        self.counters.rx[mtype] += 1
-        if self.failures.mavlink_off and mtype != "COMMAND_LONG":
-            return  # the link is "dead"; only the command that can revive it gets through
-        if src not in lk.peers:
-            lk.peers.add(src)
-            self.send_heartbeat(now, only=lk)  # fast discovery (NOTES 6)
-        try:
-            if mtype in ("COMMAND_LONG", "COMMAND_INT"):
-                self._on_command(lk, m, now)
-            elif (handler := handlers.HANDLERS.get(mtype)) is not None:
-                handler(self, lk, m, now)
-        finally:
-            # After handling, so the hook sees the counters and state this message changed.
-            if lk.kind == "companion" and self.on_companion_message is not None:
-                self.on_companion_message(m, now)
+        dispatch.handle(self, lk, m, now)
 
     def targets_us(self, m: mavlink.MAVLink_message) -> bool:
         ts = getattr(m, "target_system", 0)
         tc = getattr(m, "target_component", 0)
         return ts in (0, SYSID) and tc in (0, COMPID)
-
-    def _on_command(self, lk: LinkState, m: mavlink.MAVLink_message, now: float) -> None:
-        if not self.targets_us(m):
-            return
-        if self.failures.mavlink_off and m.command != M.MAV_CMD_INJECT_FAILURE:
-            return
-        self.counters.commands += 1
-        if m.get_type() == "COMMAND_INT":
-            args = [m.param1, m.param2, m.param3, m.param4, float(m.x), float(m.y), m.z]
-        else:
-            args = [m.param1, m.param2, m.param3, m.param4, m.param5, m.param6, m.param7]
-        result, after = commands.handle(self, lk, m.command, args, now)
-        self.send(lk, lk.mav.command_ack_encode(m.command, result, 0, 0, m.get_srcSystem(),
-                                                m.get_srcComponent()), now)
-        if after is not None:
-            after()
 
     def on_param_changed(self, name: str) -> None:
         if name == "EKF2_EV_CTRL":
