@@ -258,3 +258,62 @@ def write_flaser(sim: SimLog, path: Path) -> Path:
 
 
 WRITERS = {"bag": (write_bag, ".bag"), "mcap": (write_mcap, ".mcap"), "carmen": (write_carmen, ".log")}
+
+
+def compress(path: Path, suffix: str, name: str | None = None) -> Path:
+    """`path` compressed to `path` + `suffix` (".gz" or ".bz2"), or to `name` in its directory."""
+    import bz2
+    import gzip
+
+    out = path.parent / (name or path.name + suffix)
+    opener = gzip.open if suffix == ".gz" else bz2.open
+    with opener(out, "wb") as f:
+        f.write(path.read_bytes())
+    return out
+
+
+def write_old_bag(sim: SimLog, path: Path, damage_index: bool = True) -> Path:
+    """A 2010-era ROS 1 bag: the LaserScan definition spelled with `Header` from `roslib`
+    (before std_msgs/Header), and with `damage_index`, the index torn off the end as a recorder
+    killed while closing leaves it."""
+    ts = get_typestore(Stores.ROS1_NOETIC)
+    msgdef, md5 = ts.generate_msgdef("sensor_msgs/msg/LaserScan")
+    old = msgdef.replace("std_msgs/Header header", "Header header").replace(
+        "MSG: std_msgs/Header", "MSG: roslib/Header")
+    with BagWriter(path) as w:
+        c = w.add_connection("/base_scan", "sensor_msgs/msg/LaserScan", msgdef=old, md5sum=md5)
+        for k in range(len(sim.times)):
+            w.write(c, int(round(sim.times[k] * 1e9)),
+                    ts.serialize_ros1(scan_msg(ts, sim, k, True), "sensor_msgs/msg/LaserScan"))
+    if damage_index:
+        data = path.read_bytes()
+        path.write_bytes(data[:-80])
+    return path
+
+
+def write_imu_bag(sim: SimLog, path: Path) -> Path:
+    """A bag with LaserScan on /scan and sensor_msgs/Imu on /imu at 50 Hz (the path's yaw rate),
+    no reference poses."""
+    ts = get_typestore(Stores.ROS1_NOETIC)
+    t = ts.types
+    with BagWriter(path) as w:
+        c_scan = w.add_connection("/scan", "sensor_msgs/msg/LaserScan", typestore=ts)
+        c_imu = w.add_connection("/imu", "sensor_msgs/msg/Imu", typestore=ts)
+        rows = []
+        for k in range(len(sim.times)):
+            rows.append((sim.times[k], c_scan, ts.serialize_ros1(scan_msg(ts, sim, k, True),
+                                                                 "sensor_msgs/msg/LaserScan")))
+        for tt in np.arange(sim.times[0], sim.times[-1], 0.02):
+            rel = tt - T0
+            wz = math.radians(30.0) if 6.0 <= rel < 9.0 else 0.0
+            v3 = t["geometry_msgs/msg/Vector3"]
+            msg = t["sensor_msgs/msg/Imu"](
+                header=_stamp(ts, tt, True),
+                orientation=t["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=0.0, w=1.0),
+                orientation_covariance=np.zeros(9), angular_velocity=v3(x=0.0, y=0.0, z=wz),
+                angular_velocity_covariance=np.zeros(9), linear_acceleration=v3(x=0.0, y=0.0, z=9.81),
+                linear_acceleration_covariance=np.zeros(9))
+            rows.append((tt, c_imu, ts.serialize_ros1(msg, "sensor_msgs/msg/Imu")))
+        for tt, c, data in sorted(rows, key=lambda r: r[0]):
+            w.write(c, int(round(tt * 1e9)), data)
+    return path
