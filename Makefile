@@ -7,7 +7,7 @@ STAMP := $(VENV)/.installed
 CARGO ?= cargo
 NAV_BIN := nav/target/release/orthonav
 
-.PHONY: all venv nav test test-py test-nav lint demo bench mutants clean
+.PHONY: all venv nav test test-py test-nav test-load lint demo bench mutants fuzz-parsers clean
 
 all: test
 
@@ -26,7 +26,8 @@ $(NAV_BIN): $(shell find nav/src nav/benches -name '*.rs' 2>/dev/null) nav/Cargo
 	@test -x $(NAV_BIN)
 
 lint: venv
-	$(PY) -m ruff check harness emulators examples tests
+	$(PY) -m ruff check harness emulators examples tests tools
+	$(PY) tools/cite_docs.py --check
 	cd nav && $(CARGO) fmt --check
 	cd nav && $(CARGO) clippy --release --locked --all-targets -- -D warnings
 
@@ -37,6 +38,10 @@ test-py: venv nav
 	$(PY) -m pytest -q
 
 test: lint test-nav test-py
+
+# The same Python suite with every core kept busy, as on a shared CI machine.
+test-load: venv nav
+	$(PY) tools/load.py -- $(PY) -m pytest -q
 
 # The main job: fly the office loop with the reference navigator in lockstep, print the verdict
 # and the paths of the report, the PNG and the MCAP recording.
@@ -51,6 +56,12 @@ bench: venv nav
 # Realistic bugs patched into scratch copies of the navigator: every one must fail a scenario.
 mutants: venv nav
 	$(PY) tests/mutants/run.py
+
+# Every parser of the navigator (SCIP replies and streams, MAVLink input, mission and config
+# files) fed 10^7 mutated inputs from the corpus in nav/fuzz/corpus; a panic fails the job.
+fuzz-parsers:
+	cd nav && $(CARGO) build --release --locked --example fuzz_parsers
+	cd nav && ./target/release/examples/fuzz_parsers all 10000000 1
 
 clean:
 	rm -rf $(VENV) nav/target

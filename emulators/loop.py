@@ -95,6 +95,7 @@ class EventLoop:
         mode: str = "realtime",
         speed: float = 1.0,
         wall: Callable[[], float] = time.monotonic,
+        read_only_while_held: bool = False,
     ) -> None:
         if mode not in MODES:
             raise ValueError(f"timing mode {mode!r}: expected one of {', '.join(MODES)}")
@@ -112,6 +113,11 @@ class EventLoop:
         self._registered: dict[int, tuple[int, Device]] = {}
         self.stats = LoopStats()
         self.on_stall: Callable[[Hold, float], None] | None = None
+        # Lockstep: what a navigator sends while simulated time runs would be stamped with
+        # whatever instant the loop had reached when it arrived, and that depends on how fast
+        # this machine is. Read only while time stands still (a hold), so every byte is taken
+        # in at an instant set by the data: the hold it arrived in, or the next one.
+        self.read_only_while_held = read_only_while_held and mode == "lockstep"
 
     def add(self, device: Device) -> None:
         self._devices.append(device)
@@ -198,9 +204,12 @@ class EventLoop:
             if due is not None:
                 t_io = min(t_io, due)
             self.clock.now = t_io
+        defer_reads = self.read_only_while_held and self._hold is None
         for key, events in ready:
             entry = self._registered.get(key.fd)
-            if entry is not None:
+            if defer_reads:
+                events &= ~selectors.EVENT_READ  # still written to: output never waits
+            if entry is not None and events:
                 entry[1].on_ready(key.fd, events, t_io)
 
         if self._hold is not None and self._hold.released():

@@ -145,8 +145,10 @@ class PtyPort:
             self.connects += 1
             if self.on_connect is not None:
                 self.on_connect(now)
-        if revents & select.POLLIN:
-            self._read_available(now)  # a client's last bytes before it hung up still count
+        if hung_up and revents & select.POLLIN:
+            # A client's last bytes before it hung up still count. Otherwise bytes are read when
+            # the loop dispatches readiness, which is when it has decided they may be taken in.
+            self._read_available(now)
         if hung_up and self.connected:
             self.connected = False
             self._drop_queue()

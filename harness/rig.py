@@ -64,7 +64,7 @@ class Rig:
         self.alpha = math.radians(sc.navigator.alpha_deg)
         self.stall_timeout_s = stall_timeout_s
         self.clock = SimClock()
-        self.loop = EventLoop(self.clock, mode=mode, speed=speed)
+        self.loop = EventLoop(self.clock, mode=mode, speed=speed, read_only_while_held=True)
         # Lockstep answers SCIP commands at once (a real device waits for the next scan cycle):
         # simulated time stands still while the navigator sets its devices up (see `gate`).
         self.lockstep = mode == "lockstep"

@@ -1,0 +1,45 @@
+"""Lockstep owes nothing to wall time: the same scenario flown several times while every core is
+kept busy (busy processes with random short sleeps, started and stopped by the test) gives the
+same bytes each way on every link, and the same trajectories."""
+
+import sys
+from pathlib import Path
+
+import pytest
+
+from harness.fixtures import ORTHONAV, find_scenario
+from harness.record import read_run
+from harness.run import RunOptions, run_scenario
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "tools"))
+from load import Load  # noqa: E402
+
+HOP = Path(__file__).parent / "data" / "hop.toml"
+RUNS = 4
+
+pytestmark = [
+    pytest.mark.e2e,
+    pytest.mark.skipif(not ORTHONAV.exists(), reason="orthonav not built (make nav)"),
+]
+
+
+def test_every_byte_is_the_same_in_every_run_under_load(tmp_path):
+    runs = []
+    with Load():
+        for i in range(RUNS):
+            res = run_scenario(find_scenario(HOP), RunOptions(out=tmp_path / f"run{i}", quiet=True))
+            assert res.passed, res.summary()
+            runs.append((res, read_run(res.files["mcap"]).link_bytes()))
+    first, first_bytes = runs[0]
+    assert len(first_bytes) >= 6  # both scanners and the autopilot, each way
+    for res, link_bytes in runs[1:]:
+        assert link_bytes.keys() == first_bytes.keys()
+        for link, data in first_bytes.items():
+            other = link_bytes[link]
+            if other != data:
+                i = next((k for k in range(min(len(data), len(other))) if data[k] != other[k]),
+                         min(len(data), len(other)))
+                pytest.fail(f"{link}: run {res.out.name} differs from run0 at byte {i} "
+                            f"of {len(data)}")
+        for name in ("truth", "estimate"):
+            assert res.files[name].read_bytes() == first.files[name].read_bytes(), name
