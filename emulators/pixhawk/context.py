@@ -26,6 +26,7 @@ class Autopilot(FailureHost, Protocol):
     last_handler_error: str
     # Modes, arming and the setpoint the outer loop tracks (flight.py).
     armed: bool
+    has_gyro: bool
     main_mode: int
     sub_mode: int
     setpoint: Setpoint | None

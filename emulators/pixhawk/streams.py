@@ -52,6 +52,10 @@ PREARM = M.MAV_SYS_STATUS_PREARM_CHECK
 PX4_CAPABILITIES = 0xE4EF
 PX4_VERSION = (1 << 24) | (14 << 16) | (0 << 8) | M.FIRMWARE_VERSION_TYPE_OFFICIAL
 
+# HIGHRES_IMU fields_updated: every field, and the three gyro bits (x, y, z).
+HIGHRES_ALL = 0x1FFF
+HIGHRES_GYRO = 0x38
+
 Builder = Callable[[Autopilot, LinkState, float], mavlink.MAVLink_message | None]
 
 
@@ -74,7 +78,7 @@ def local_position_ned(stub: Autopilot, lk: LinkState, now: float) -> mavlink.MA
 
 
 def sys_status(stub: Autopilot, lk: LinkState, now: float) -> mavlink.MAVLink_message:
-    present = GYRO | ACCEL | MAG | BARO | MOTORS | AHRS | PREARM
+    present = (GYRO if stub.has_gyro else 0) | ACCEL | MAG | BARO | MOTORS | AHRS | PREARM
     if stub.params["EKF2_EV_CTRL"] & 3:
         present |= VISION
     health = present
@@ -97,8 +101,9 @@ def extended_sys_state(stub: Autopilot, lk: LinkState, now: float) -> mavlink.MA
 
 def highres_imu(stub: Autopilot, lk: LinkState, now: float) -> mavlink.MAVLink_message:
     acc, gyro = stub.reported_imu(now)
+    fields = HIGHRES_ALL if stub.has_gyro else HIGHRES_ALL & ~HIGHRES_GYRO
     return lk.mav.highres_imu_encode(int(now * 1e6), *acc, *gyro, 0.21, 0.0, 0.42, 1013.25, 0.0,
-                                     0.0, 25.0, 0x1FFF)
+                                     0.0, 25.0, fields)
 
 
 def home_position(stub: Autopilot, lk: LinkState, now: float) -> mavlink.MAVLink_message | None:

@@ -73,8 +73,12 @@ class PixhawkStub(LoopDevice):
         companion_filter: LinkFilter | None = None,
         seed: int = 0,
         start_time: float = 0.0,
+        has_gyro: bool = True,
     ) -> None:
         self.vehicle = vehicle or Vehicle(seed=seed, t0=start_time)
+        # Without a gyro (a log replayed with no IMU or odometry) the stub says so as an
+        # autopilot without one would: no 3D_GYRO in SYS_STATUS, NaN rates (docs/CONTRACT.md).
+        self.has_gyro = has_gyro
         self.params = ParamTable(params)
         self.estimator = VisionEstimator(position_source)
         self.estimator.ev_ctrl = int(self.params["EKF2_EV_CTRL"])
@@ -271,14 +275,18 @@ class PixhawkStub(LoopDevice):
         roll, pitch, _ = attitude_flu_to_frd(s.roll, s.pitch, s.yaw)
         roll, pitch = roll + self.attitude_bias[0], pitch + self.attitude_bias[1]
         rates = rates_flu_to_frd(s.rates)
-        return self.failures.corrupt_attitude(roll, pitch, self.estimated_yaw(),
-                                              [float(r) for r in rates])
+        reported = self.failures.corrupt_attitude(roll, pitch, self.estimated_yaw(),
+                                                  [float(r) for r in rates])
+        if not self.has_gyro:
+            return (*reported[:3], [math.nan] * 3)
+        return reported
 
     def reported_imu(self, now: float) -> tuple[list[float], list[float]]:
         s = self.vehicle.state
         acc = streams.specific_force_frd(s.acc, s.roll, s.pitch, s.yaw)
-        return self.failures.corrupt_imu([float(a) for a in acc],
-                                         [float(r) for r in rates_flu_to_frd(s.rates)])
+        acc_out, gyro = self.failures.corrupt_imu([float(a) for a in acc],
+                                                  [float(r) for r in rates_flu_to_frd(s.rates)])
+        return acc_out, (gyro if self.has_gyro else [math.nan] * 3)
 
     def landed_state(self) -> int:
         s = self.vehicle.state
@@ -296,6 +304,8 @@ class PixhawkStub(LoopDevice):
             return "vehicle crashed"
         if not self.estimator.position_valid(now):
             return "no valid local position"
+        if not self.has_gyro:
+            return "no gyro"
         for unit in ("gyro", "accel"):
             if self.failures.get(unit) is not None:
                 return f"{unit} sensor failure"

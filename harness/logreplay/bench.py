@@ -14,7 +14,6 @@ estimates the pose at the front).
 
 from __future__ import annotations
 
-import inspect
 from pathlib import Path
 
 import numpy as np
@@ -41,18 +40,6 @@ FLOOR_HEIGHT_M = 1.0
 FLOOR_WORLD = World(name="flat floor", floor_m=0.0, ceiling_m=1000.0)
 
 
-def _gyro_keyword(has_gyro: bool) -> dict[str, bool]:
-    """`has_gyro` for the stub, when it takes it (it then says "no gyro" in SYS_STATUS,
-    HIGHRES_IMU and ATTITUDE). A stub without the keyword reports the plant's zero rates, as
-    before it had one."""
-    if "has_gyro" in inspect.signature(PixhawkStub).parameters:
-        return {"has_gyro": has_gyro}
-    return {}
-
-
-STUB_SAYS_NO_GYRO = "has_gyro" in inspect.signature(PixhawkStub).parameters
-
-
 class LogBench:
     """A bench (harness.session.Bench) replaying `log`; the navigator is started by the session."""
 
@@ -62,7 +49,7 @@ class LogBench:
         self.rec = recorder
         self.stall_timeout_s = stall_timeout_s
         self.clock = SimClock()
-        self.loop = EventLoop(self.clock, mode="lockstep")
+        self.loop = EventLoop(self.clock, mode="lockstep", read_only_while_held=True)
         self.model = scanner_model(log)
         self.source = LogSource(log)
         self.est_rows: dict[int, tuple[float, float, float, float, float]] = {}
@@ -74,7 +61,7 @@ class LogBench:
         self.vehicle.on_step = self._on_step
         self.stub = PixhawkStub(self.vehicle, companion=f"serial:{link_dir / LINK_FILES['mavlink']}",
                                 position_source="vision", on_companion_message=self._on_nav_message,
-                                **_gyro_keyword(self.has_gyro))
+                                has_gyro=self.has_gyro)
         if self.rec is not None:
             rec = self.rec
             self.stub.links[0].link.tap = lambda d, b, t: rec.raw("mavlink", d, t, b)

@@ -14,7 +14,7 @@ import numpy as np
 
 from harness.fixtures import DEFAULT_NAV_LOCALIZE, REPO
 from harness.logreplay import files, quality
-from harness.logreplay.bench import STUB_SAYS_NO_GYRO, LogBench
+from harness.logreplay.bench import LogBench
 from harness.logreplay.options import ReplayOptions
 from harness.logreplay.scanner import pp_table
 from harness.logreplay.score import reference_trajectory, score
@@ -134,7 +134,7 @@ def _conclude(log: LaserLog, pp: dict[str, str], path: Path, out: Path, bench: L
     reference.write_tum(out / "reference.tum")
     answered = len(estimate)
     ran = end.kind is EndKind.END_OF_LOG and answered > 0
-    gyro = "none (the stub says so)" if STUB_SAYS_NO_GYRO else "none (the stub reports zero rates)"
+    gyro = "none (the stub says so)"
     if bench is not None and bench.has_gyro and bench.motion is not None:
         gyro = bench.motion.source
     elif opts.sensors == "laser-only":

@@ -147,17 +147,12 @@ def test_the_logs_odometry_drives_the_gyro(recordings: dict[str, Path], tmp_path
 
 
 def test_laser_only_withholds_the_gyro(recordings: dict[str, Path], tmp_path: Path) -> None:
-    from harness.logreplay.bench import STUB_SAYS_NO_GYRO
-
     out = tmp_path / "out"
     assert replay_log(recordings["carmen"], None, out, None, None, sensors="laser-only") == 0
     m = json.loads((out / "metrics.json").read_text())
     assert m["gyro"].startswith("none") and "laser-only" in m["gyro"]
     rates, present = _gyro_messages(out)
-    assert rates and not any(r < -0.1 for r in rates)  # the turn is not reported
-    if not STUB_SAYS_NO_GYRO:
-        pytest.skip("the stub has no has_gyro keyword yet: it cannot say 'no gyro'")
-    assert all(math.isnan(r) for r in rates)
+    assert rates and all(math.isnan(r) for r in rates)
     assert present and not any(p & 1 for p in present)  # MAV_SYS_STATUS_SENSOR_3D_GYRO
 
 

@@ -417,3 +417,29 @@ def test_odometry_and_mocap_are_fused_like_vision(vision_peer, kind):
         M.MAV_RESULT_ACCEPTED
     assert p.command(M.MAV_CMD_DO_SET_MODE, 1, 3, each=each).result == M.MAV_RESULT_ACCEPTED
     assert stub.mode_name() == "POSCTL"
+
+
+def test_a_stub_without_a_gyro_says_so():
+    """docs/CONTRACT.md: no 3D_GYRO in SYS_STATUS, no gyro bits in HIGHRES_IMU, NaN rates."""
+    import math
+
+    from pymavlink.dialects.v20 import common as M
+
+    from emulators.pixhawk import PixhawkStub
+    from emulators.pixhawk import streams as S
+
+    for has_gyro in (True, False):
+        stub = PixhawkStub(companion=None, gcs=None, has_gyro=has_gyro)
+        mav = M.MAVLink(None)
+        lk = type("L", (), {"mav": mav})()
+        status = S.sys_status(stub, lk, 0.0)
+        imu = S.highres_imu(stub, lk, 0.0)
+        att = S.attitude(stub, lk, 0.0)
+        gyro_bit = M.MAV_SYS_STATUS_SENSOR_3D_GYRO
+        for field in ("onboard_control_sensors_present", "onboard_control_sensors_enabled",
+                      "onboard_control_sensors_health"):
+            assert bool(getattr(status, field) & gyro_bit) == has_gyro, field
+        assert bool(imu.fields_updated & 0x38) == has_gyro
+        rates = (att.rollspeed, att.pitchspeed, att.yawspeed, imu.xgyro, imu.ygyro, imu.zgyro)
+        assert all(math.isnan(r) for r in rates) == (not has_gyro)
+        assert all(math.isfinite(r) for r in rates) == has_gyro
