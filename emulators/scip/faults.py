@@ -18,6 +18,10 @@ from emulators.timeline import Timeline
 
 EPS = 1e-9  # float slack of a fault's time (as the device's scan boundaries have)
 HEAD_LINES = 3  # echo, status, timestamp: the data lines of a scan message follow them
+# Scan messages whose structure is wrong (every line's own sum still right): what a client's
+# framing must survive. See `malformed`.
+MALFORMED_SHAPES = ("status_only", "missing_data_line", "no_timestamp", "cut_at_line",
+                    "joined_echoes")
 
 
 @dataclass(frozen=True)
@@ -39,6 +43,7 @@ class Faults:
         self.corrupt_lines = 1
         self.corrupt_chars = 1
         self.tear_pending = 0
+        self.malform_pending: list[str] = []
 
     # --- scheduling --------------------------------------------------------------------------
 
@@ -80,6 +85,13 @@ class Faults:
     def tear_next(self, n: int = 1, *, at: float | None = None) -> None:
         """The next `n` scan messages stop in the middle of a data line (no empty line)."""
         self._schedule(at, "tear_next", str(n), lambda t: self._add("tear_pending", n))
+
+    def malform_next(self, n: int = 1, shape: str = "status_only", *, at: float | None = None) -> None:
+        """The next `n` scan messages arrive with the structure `shape` (MALFORMED_SHAPES)."""
+        if shape not in MALFORMED_SHAPES:
+            raise ValueError(f"malformed shape {shape!r}: expected one of {', '.join(MALFORMED_SHAPES)}")
+        self._schedule(at, "malform_next", f"{n} x {shape}",
+                       lambda t: self.malform_pending.extend([shape] * n))
 
     def insert_garbage(self, data: bytes | int = 16, *, at: float | None = None) -> None:
         """Write `data` (or that many random bytes) between messages, as line noise would."""
@@ -153,6 +165,8 @@ class Faults:
         if self.drop_pending:
             self.drop_pending -= 1
             return None
+        if self.malform_pending:
+            return malformed(msg, self.malform_pending.pop(0))
         if self.corrupt_pending or self.tear_pending:
             lines = msg.split(b"\n")
             data = range(HEAD_LINES, len(lines) - 2)  # the data lines (before the two LFs)
@@ -180,3 +194,30 @@ class Faults:
                 offset = sum(len(x) + 1 for x in lines[:k]) + len(lines[k]) // 2
                 msg = msg[:offset]
         return msg
+
+
+def malformed(msg: bytes, shape: str) -> bytes:
+    """A scan message (echo, status, timestamp, data lines, then an empty line) with its
+    structure broken as `shape` says, each remaining line intact:
+
+    - status_only: the echo and the status, then the empty line (no timestamp, no data);
+    - missing_data_line: one data line left out (the values no longer add up to the request);
+    - no_timestamp: the timestamp line left out;
+    - cut_at_line: the message stops after a whole line, half way through the data, with no
+      empty line (the next message's echo follows at once);
+    - joined_echoes: an echo with nothing after it, run into the whole message.
+    """
+    lines = msg.split(b"\n")
+    head, data = lines[:HEAD_LINES], lines[HEAD_LINES:-2]
+    if shape == "status_only":
+        return b"\n".join(head[:2]) + b"\n\n"
+    if shape == "missing_data_line":
+        kept = data[: len(data) // 2] + data[len(data) // 2 + 1:]
+        return b"\n".join(head + kept) + b"\n\n"
+    if shape == "no_timestamp":
+        return b"\n".join(head[:2] + data) + b"\n\n"
+    if shape == "cut_at_line":
+        return b"\n".join(head + data[: len(data) // 2]) + b"\n"
+    if shape == "joined_echoes":
+        return head[0] + b"\n" + msg
+    raise ValueError(f"malformed shape {shape!r}: expected one of {', '.join(MALFORMED_SHAPES)}")

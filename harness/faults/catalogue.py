@@ -14,6 +14,7 @@ from typing import Any
 from emulators.pixhawk.failures import inject
 from emulators.pixhawk.stub import PixhawkStub
 from emulators.pixhawk.vehicle import Vehicle
+from emulators.scip.faults import MALFORMED_SHAPES
 from emulators.scip.faults import Faults as ScipFaults
 from harness.impair import ImpairedView, person, wall
 from harness.world.model import World
@@ -32,6 +33,7 @@ class Key:
 
     type: type | tuple[type, ...]
     default: Any = None
+    choices: tuple[Any, ...] = ()  # where only some values make sense
 
 
 REQUIRED = object()
@@ -122,6 +124,14 @@ def _bad_checksum(p: dict[str, Any], t: FaultTargets, now: float) -> None:
 @kind("torn_message", "scanner", "the next `count` scans are cut off mid-line", count=Key(int, 1))
 def _torn(p: dict[str, Any], t: FaultTargets, now: float) -> None:
     _scanner(p, t).faults.tear_next(p["count"])
+
+
+@kind("malformed_scan", "scanner",
+      "the next `count` scans arrive with their structure broken as `shape` says (every line's "
+      "own sum right): " + ", ".join(MALFORMED_SHAPES),
+      count=Key(int, 1), shape=Key(str, "status_only", MALFORMED_SHAPES))
+def _malformed(p: dict[str, Any], t: FaultTargets, now: float) -> None:
+    _scanner(p, t).faults.malform_next(p["count"], p["shape"])
 
 
 @kind("garbage", "scanner", "`bytes` random bytes on the line", bytes=Key(int, 16))
@@ -274,6 +284,9 @@ def validate(entry: dict[str, Any], where: str) -> tuple[str, float, dict[str, A
             raise FaultError(f"{where}: key {k!r} is not valid for a {name} fault; expected {', '.join(allowed) or 'none'}")
         if not isinstance(v, allowed[k].type):
             raise FaultError(f"{where}: key {k!r} of a {name} fault has the wrong type {type(v).__name__}")
+        if allowed[k].choices and v not in allowed[k].choices:
+            raise FaultError(f"{where}: key {k!r} of a {name} fault is {v!r}; expected one of "
+                             f"{', '.join(map(str, allowed[k].choices))}")
         params[k] = v
     for k, key in allowed.items():
         if key.default is REQUIRED and k not in params:

@@ -134,3 +134,20 @@ def test_scans_with_no_client_are_counted_as_dropped(scip):
     assert runner.call(lambda: (dev.scans_sent, dev.scans_dropped)) == (0, 3)
     assert dev.port.dropped_bytes > 3 * 3243
 
+
+
+def test_malformed_shapes_break_the_structure_but_no_line():
+    from emulators.scip import codec
+    from emulators.scip.faults import MALFORMED_SHAPES, malformed
+
+    # A real scan message: echo, status, timestamp, three data lines, the empty line.
+    lines = [b"0C3" * 21, b"0C3" * 21, b"0C3" * 5]
+    echo, status, stamp = b"MD0000108001000", b"99b", b"1a2Bx"
+    body = [ln + codec.checksum(ln) for ln in lines]
+    msg = b"\n".join([echo, status, stamp, *body]) + b"\n\n"
+    got = {shape: malformed(msg, shape) for shape in MALFORMED_SHAPES}
+    assert got["status_only"] == b"MD0000108001000\n99b\n\n"
+    assert got["missing_data_line"] == b"\n".join([echo, status, stamp, body[0], body[2]]) + b"\n\n"
+    assert got["no_timestamp"] == b"\n".join([echo, status, *body]) + b"\n\n"
+    assert got["cut_at_line"] == b"\n".join([echo, status, stamp, body[0]]) + b"\n"
+    assert got["joined_echoes"] == echo + b"\n" + msg
