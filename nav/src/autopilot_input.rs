@@ -4,7 +4,9 @@
 
 use crate::flight::{Ack, AutopilotStatus, LandedState, PX4_MAIN_MODE_OFFBOARD};
 use crate::localizer::Attitude;
-use mavlink::dialects::common::{MavAutopilot, MavLandedState, MavMessage, MavModeFlag};
+use mavlink::dialects::common::{
+    MavAutopilot, MavLandedState, MavMessage, MavModeFlag, MavSysStatusSensor, SYS_STATUS_DATA,
+};
 use mavlink::{MavHeader, MavlinkReader};
 use std::collections::VecDeque;
 use std::io::{self, Read};
@@ -42,8 +44,24 @@ pub struct AutopilotInput {
     /// An ATTITUDE arrived since `take_fresh_boot_time` was last called.
     boot_time_fresh: bool,
     highres_gyro_z: Option<f64>,
+    /// What SYS_STATUS said of the 3-D gyro: None before the first one.
+    gyro: Option<GyroStatus>,
     last_mode: Option<(u8, bool)>,
 }
+
+/// The 3-D gyro as SYS_STATUS reports it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum GyroStatus {
+    /// Present, enabled and healthy: its rates are measurements.
+    Healthy,
+    /// Absent, disabled or unhealthy: whatever rate the autopilot sends is no measurement.
+    Unusable,
+}
+
+/// MAV_SYS_STATUS_SENSOR_3D_GYRO.
+const SENSOR_3D_GYRO: u32 = 1;
+/// HIGHRES_IMU fields_updated: xgyro, ygyro, zgyro; zgyro alone is bit value 32.
+const HIGHRES_ZGYRO: u16 = 32;
 
 impl Default for AutopilotInput {
     fn default() -> Self {
@@ -54,12 +72,33 @@ impl Default for AutopilotInput {
             boot_time_s: None,
             boot_time_fresh: false,
             highres_gyro_z: None,
+            gyro: None,
             last_mode: None,
         }
     }
 }
 
 impl AutopilotInput {
+    /// SYS_STATUS: a gyro the autopilot does not list as present, enabled and healthy gives no
+    /// rate, whatever ATTITUDE's yawspeed says (a bench without a gyro may send zeros there).
+    fn sys_status(&mut self, s: &SYS_STATUS_DATA) {
+        let bit = |v: MavSysStatusSensor| v.bits() & SENSOR_3D_GYRO != 0;
+        let healthy = bit(s.onboard_control_sensors_present)
+            && bit(s.onboard_control_sensors_enabled)
+            && bit(s.onboard_control_sensors_health);
+        self.gyro = Some(if healthy {
+            GyroStatus::Healthy
+        } else {
+            GyroStatus::Unusable
+        });
+        if !healthy {
+            self.highres_gyro_z = None;
+            if let Some(att) = self.attitude.as_mut() {
+                att.yaw_rate = None;
+            }
+        }
+    }
+
     /// Forget partial frames: those of a connection that was lost mean nothing now.
     pub fn restart_framing(&mut self) {
         self.reader = MavlinkReader::new(Inbox::default());
@@ -87,6 +126,17 @@ impl AutopilotInput {
     pub fn take_fresh_boot_time(&mut self) -> Option<f64> {
         let fresh = std::mem::take(&mut self.boot_time_fresh);
         self.boot_time_s.filter(|_| fresh)
+    }
+
+    /// What SYS_STATUS said of the gyro (None before the first SYS_STATUS).
+    pub fn gyro_status(&self) -> Option<GyroStatus> {
+        self.gyro
+    }
+
+    /// A yaw rate that is a measurement: finite, and not from a gyro SYS_STATUS says is
+    /// absent, disabled or unhealthy. None is "unknown", never "not turning".
+    fn measured_rate(&self, rate: f64) -> Option<f64> {
+        (rate.is_finite() && self.gyro != Some(GyroStatus::Unusable)).then_some(rate)
     }
 
     /// The acks received since the previous call.
@@ -129,20 +179,23 @@ impl AutopilotInput {
             MavMessage::ATTITUDE(a) => {
                 self.boot_time_s = Some(f64::from(a.time_boot_ms) / 1000.0);
                 self.boot_time_fresh = true;
-                let yaw_rate = self.highres_gyro_z.or(Some(f64::from(a.yawspeed)));
+                let yaw_rate = self
+                    .highres_gyro_z
+                    .or_else(|| self.measured_rate(f64::from(a.yawspeed)));
                 self.attitude = Some(Attitude {
                     roll: f64::from(a.roll),
                     pitch: f64::from(a.pitch),
                     yaw_rate,
                 });
             }
-            // Bit 5 of fields_updated: zgyro is fresh.
-            MavMessage::HIGHRES_IMU(imu) if imu.fields_updated.bits() & (1 << 5) != 0 => {
-                self.highres_gyro_z = Some(f64::from(imu.zgyro));
+            // Only a fresh zgyro (bit value 32 of fields_updated) is a rate; a NaN one is none.
+            MavMessage::HIGHRES_IMU(imu) if imu.fields_updated.bits() & HIGHRES_ZGYRO != 0 => {
+                self.highres_gyro_z = self.measured_rate(f64::from(imu.zgyro));
                 if let Some(att) = self.attitude.as_mut() {
                     att.yaw_rate = self.highres_gyro_z;
                 }
             }
+            MavMessage::SYS_STATUS(s) => self.sys_status(&s),
             MavMessage::EXTENDED_SYS_STATE(s) => {
                 self.status.landed = match s.landed_state {
                     MavLandedState::MAV_LANDED_STATE_ON_GROUND => LandedState::OnGround,

@@ -25,6 +25,20 @@ pub enum HeadingWeight {
     Length,
     /// By the inverse variance of the line's direction: points times length squared.
     Information,
+    /// As `Information`, with the fit's own rms as the noise: a bent or ragged segment
+    /// (clutter, furniture) votes far less than a straight wall of the same size.
+    Fit,
+}
+
+/// Where the yaw rate comes from (DESIGN.md section 5 step 4).
+#[derive(Debug, Clone, Copy, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "lowercase")]
+pub enum GyroSource {
+    /// The autopilot's rate when it reports a working gyro (SYS_STATUS, finite rates).
+    Auto,
+    /// Ignore any rate the autopilot sends, as if it had no gyro (a development switch for
+    /// benches that report zeros instead of "no gyro").
+    Absent,
 }
 
 /// A scanner's mount on the airframe (CONTRACT.md): body FLU <- scanner,
@@ -100,12 +114,27 @@ pub struct Config {
     pub heading_min_line_m: f64,
     /// How lines vote on the heading consensus.
     pub heading_weight: HeadingWeight,
+    /// How they vote when there is no gyro rate: the consensus alone must then pick the mode,
+    /// and ragged segments of clutter must not outvote straight walls.
+    pub heading_weight_without_gyro: HeadingWeight,
     /// Predict the heading with the autopilot's yaw rate before reading the walls.
     pub gyro_prediction: bool,
     /// With the gyro prediction, lines whose residual is farther than this from it do not vote
     /// (the prediction is good to a degree per frame; a line far off it is no wall: the tilted
     /// scan plane meeting a ceiling, a floor or a table top), degrees.
     pub heading_max_step_deg: f64,
+    /// Whether the autopilot's yaw rate is used at all (`absent`: never, as without a gyro).
+    pub gyro: GyroSource,
+    /// Without a gyro rate, predict the rotation from the previous frames' heading rate (a
+    /// constant-rate model) and gate around it, instead of predicting no rotation.
+    pub motion_prediction: bool,
+    /// The yaw acceleration the motion prediction allows for: its gate is
+    /// `heading_max_step_deg` plus this times the frame interval squared, degrees/s^2.
+    pub motion_yaw_accel_dps2: f64,
+    /// Without a gyro, de-skew with the heading rate of the previous frames (right for a
+    /// scanner that sweeps at its declared rate; off by default: a log replayed at the
+    /// recording's scan rate declares a slow sweep its fast scanner never had).
+    pub deskew_from_motion: bool,
 
     // --- steps 5-6: association ---
     /// Mutual nearest point features must lie within this gate, metres.
@@ -223,8 +252,13 @@ impl Default for Config {
             heading_outlier_deg: 4.0,
             heading_min_line_m: 0.4,
             heading_weight: HeadingWeight::Information,
+            heading_weight_without_gyro: HeadingWeight::Information,
             gyro_prediction: true,
             heading_max_step_deg: 6.0,
+            gyro: GyroSource::Auto,
+            motion_prediction: false,
+            motion_yaw_accel_dps2: 200.0,
+            deskew_from_motion: false,
             point_gate_m: 0.3,
             line_angle_gate_deg: 6.0,
             line_offset_gate_m: 0.3,
@@ -325,7 +359,7 @@ impl Config {
     }
 
     /// The keys that must not be negative, with their values.
-    fn non_negative_values(&self) -> [(&'static str, f64); 32] {
+    fn non_negative_values(&self) -> [(&'static str, f64); 33] {
         [
             ("dmin_m", self.dmin_m),
             ("jump_base_m", self.jump_base_m),
@@ -351,6 +385,7 @@ impl Config {
             ("floor_filter_min_height_m", self.floor_filter_min_height_m),
             ("ceiling_clearance_m", self.ceiling_clearance_m),
             ("heading_max_step_deg", self.heading_max_step_deg),
+            ("motion_yaw_accel_dps2", self.motion_yaw_accel_dps2),
             ("floor_jump_m", self.floor_jump_m),
             ("drag_per_s", self.drag_per_s),
             ("floor_max_tilt_deg", self.floor_max_tilt_deg),

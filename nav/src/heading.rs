@@ -50,6 +50,10 @@ pub struct HeadingTracker {
     gated: Vec<(f64, f64)>,
 }
 
+/// `HeadingWeight::Fit`: a fit's rms below this is taken as this (a scanner's range noise is
+/// never zero; a line of few points can fit better than its points are), metres.
+pub const FIT_NOISE_FLOOR_M: f64 = 0.01;
+
 /// The consensus of the lines near the gyro prediction is taken when its support is at least
 /// this share of the strongest consensus overall.
 pub const GATED_MIN_SHARE: f64 = 0.25;
@@ -86,7 +90,16 @@ impl HeadingTracker {
         match self.weighting {
             HeadingWeight::Length => l.length,
             HeadingWeight::Information => (l.end - l.start) as f64 * l.length * l.length,
+            HeadingWeight::Fit => {
+                let sigma = l.rms.max(FIT_NOISE_FLOOR_M);
+                (l.end - l.start) as f64 * l.length * l.length / (sigma * sigma)
+            }
         }
+    }
+
+    /// Change how lines vote from the next frame on.
+    pub fn set_weighting(&mut self, weighting: HeadingWeight) {
+        self.weighting = weighting;
     }
 
     pub fn psi(&self) -> f64 {

@@ -13,6 +13,7 @@
 //! association runs against a keyframe (`keyframes`, off = the paper's frame to frame).
 
 mod position;
+mod rotation;
 
 use crate::association::{
     to_map_lines, to_map_points, Associator, Gates, LineMatch, MapLine, MapPoint, PointMatch,
@@ -99,6 +100,9 @@ pub struct Localizer {
     pos: [f64; 2],
     vel: [f64; 2],
     last_t: Option<f64>,
+    /// Heading rate over the last frame with lines, rad/s (counter-clockwise): the prediction
+    /// and de-skew rate without a gyro.
+    heading_rate: f64,
     z: f64,
     vz: f64,
     height_ok: bool,
@@ -147,6 +151,7 @@ impl Localizer {
             pos: [0.0; 2],
             vel: [0.0; 2],
             last_t: None,
+            heading_rate: 0.0,
             z: 0.0,
             vz: 0.0,
             height_ok: false,
@@ -226,7 +231,12 @@ impl Localizer {
         if c.deskew {
             // A sweep takes a revolution; moving beams into the pose at the timestamp keeps a
             // wall straight while turning. MAVLink yaw rate is clockwise positive.
-            proj.yaw_rate = att.yaw_rate.filter(|r| r.is_finite()).map_or(0.0, |r| -r);
+            // Without a gyro, the heading rate of the previous frames (beyond the paper).
+            proj.yaw_rate = match self.gyro_rate(att) {
+                Some(r) => -r,
+                None if c.motion_prediction && c.deskew_from_motion => self.heading_rate,
+                None => 0.0,
+            };
             let (s, co) = self.heading.psi().sin_cos();
             proj.velocity = [
                 co * self.vel[0] + s * self.vel[1],
@@ -247,19 +257,6 @@ impl Localizer {
             &self.features,
             &mut self.feats,
         );
-    }
-
-    /// Step 4: the heading on the alpha grid, with the gyro's prediction when there is one.
-    fn track_heading(&mut self, att: Attitude, dt: f64) -> HeadingUpdate {
-        // Step 4. MAVLink yaw rate is clockwise positive; map yaw is counter-clockwise.
-        let (prediction, max_step) = match (self.cfg.gyro_prediction, att.yaw_rate) {
-            (true, Some(r)) if r.is_finite() && dt > 0.0 => {
-                (-r * dt, self.cfg.heading_max_step_deg.to_radians())
-            }
-            _ => (0.0, f64::INFINITY),
-        };
-        self.heading
-            .update_within(&mut self.lines, prediction, max_step)
     }
 
     /// The frame's estimate before the position step: time, height, heading status.
