@@ -1,6 +1,9 @@
 """Standalone scanner: `python -m emulators.scip --model UTM-30LX --link /tmp/hil/ttyACM0`.
 
-Prints one JSON line (model, link, slave path) once the pty is ready, serves in real time until
+`--link` takes any transport (emulators/transports): a path or `pty:PATH` (a pty, the default),
+`tcp:HOST:PORT` (SCIP over TCP as the Ethernet models speak it, loopback unless another address
+is written out), `serial:DEVICE[:BAUD]` (an existing serial device: a USB-serial adapter, a USB
+gadget port). Prints one JSON line (model, link, slave path, url) once the port is ready, serves in real time until
 SIGTERM or SIGINT, then removes its link and exits 0. Point any SCIP driver at the link. It scans
 the built-in 10 m x 8 m room; for a fixture's world, `hil devices --world FILE` serves both
 scanners and the autopilot in that world.
@@ -19,6 +22,7 @@ from emulators.scip.device import ScipDevice
 from emulators.scip.models import MODELS
 from emulators.scip.room import DefaultRoom
 from emulators.serve import serve
+from emulators.transports import TransportError, attach, parse_link
 
 WORLD_ELSEWHERE = ("--world is not served by the standalone scanner (it knows only its built-in "
                    "room); `hil devices --world FILE` serves a fixture's world")
@@ -36,7 +40,8 @@ def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="python -m emulators.scip", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--model", choices=sorted(MODELS), default="UTM-30LX")
-    p.add_argument("--link", required=True, help="stable symlink to create for the pty slave")
+    p.add_argument("--link", required=True,
+                   help="PATH (a pty's stable symlink), tcp:HOST:PORT or serial:DEVICE[:BAUD]")
     p.add_argument("--pose", type=_pose, default="4,4,0", help="X,Y,YAW_DEG in the room (m, deg)")
     p.add_argument("--instant", action="store_true", help="answer at once, not on scan cycles")
     p.add_argument("--seed", type=int, default=0, help="seed of the range noise")
@@ -50,21 +55,33 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = p.parse_args(argv)
     if args.gone is not None:
         p.error(WORLD_ELSEWHERE)
+    try:
+        spec = parse_link(args.link)
+    except TransportError as e:
+        p.error(str(e))
     clock = SimClock()
     loop = EventLoop(clock, mode="realtime")
     dev = ScipDevice(
         args.model,
         clock,
-        link=args.link,
+        link=(spec.target or None) if spec.kind == "pty" else None,
         source=DefaultRoom(args.pose),
         seed=args.seed,
         instant=args.instant,
     )
+    if spec.kind != "pty":
+        try:
+            attach(dev, args.link)
+        except OSError as e:
+            dev.close()
+            p.error(f"--link {args.link}: {e}")
     loop.add(dev)
 
     def ready() -> None:
-        print(json.dumps({"model": args.model, "link": args.link, "slave": dev.port.slave_path}),
-              flush=True)
+        line = {"model": args.model, "link": args.link, "slave": dev.port.slave_path}
+        if spec.kind != "pty":
+            line["url"] = dev.port.path
+        print(json.dumps(line), flush=True)
 
     serve(loop, [dev.close, loop.close], ready=ready)
     return 0

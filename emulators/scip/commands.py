@@ -19,11 +19,17 @@ PARAM_LEN = {
     "VV": 0, "PP": 0, "II": 0, "BM": 0, "QT": 0, "RS": 0,
     "TM": 1, "SS": 6, "CR": 2, "HS": 1,
     "GD": 10, "GS": 10, "GE": 10, "MD": 13, "MS": 13, "ME": 13,
+    "RB": 0, "%ST": 0,
 }  # fmt: skip
 # In time-adjust mode only these are served; anything else answers 0E, which is what urg_library
 # expects for QT there (SCIP_NOTES 1.4, pitfall 2). RS keeps TM mode (SCIP_NOTES 2.5). Serving
 # VV/PP/II there is INFERRED (the spec only says "other commands refused").
-TM_MODE_COMMANDS = frozenset({"TM", "VV", "PP", "II", "RS"})
+TM_MODE_COMMANDS = frozenset({"TM", "VV", "PP", "II", "RS", "%ST"})
+# RB reboots only when a second one follows within this long ([SIM], [LX] `reboot`).
+RB_WINDOW_S = 1.0
+# %ST's state codes ([LX] `laser_states`): standby, time adjustment, single scan, multi scan,
+# error detected.
+ST_STANDBY, ST_TIME_ADJUST, ST_SINGLE, ST_MULTI, ST_ERROR = "000", "002", "003", "004", "900"
 # Bit rates SS knows at all (SCIP_NOTES 2.7); the model's own subset decides 04.
 SS_RATES = frozenset({19200, 38400, 57600, 115200, 250000, 500000, 750000})
 
@@ -43,14 +49,15 @@ def execute(dev: Scanner, line: bytes, now: float) -> bytes:
         # Too short to hold a command symbol: "insufficient parameters 2" (INFERRED, SCIP_NOTES
         # 1.4 lists 0F without saying when it is used).
         return frame(line, b"0F")
-    sym = cmd[:2].decode("latin-1")
+    # The UST series' extra commands are `%` and two letters ([LX] `_send_cmd`).
+    sym = cmd[:3 if cmd[:1] == b"%" else 2].decode("latin-1")
     if sym not in dev.model.commands or sym not in HANDLERS:
         return frame(line, b"0E")  # unknown, or unsupported on this model (pitfall 11)
     if sep and (bad := codec.tag_error(tag)) is not None:
         return frame(line, bad)
     if dev.time_adjust and sym not in TM_MODE_COMMANDS:
         return frame(line, b"0E")
-    params = cmd[2:]
+    params = cmd[len(sym):]
     want = PARAM_LEN[sym]
     if len(params) < want:
         return frame(line, b"0C")  # too short ([SIM]'s rule, SCIP_NOTES 1.4)
@@ -95,11 +102,15 @@ def _ii(dev: Scanner, line: bytes, params: bytes, now: float) -> bytes:
         stat = f"Abnormal state, error {dev.error_code:02d}"
     else:
         stat = m.stat_ok
+    if m.mesm_by_state is not None:  # the Ethernet models name the state ([SIM])
+        mesm = m.mesm_by_state[2 if dev.streaming else 1 if dev.laser_on else 0]
+    else:
+        mesm = m.mesm if dev.laser_on else "IDLE"  # IDLE when off, as [WIKI] shows
     fields = [
         ("MODL", m.modl),
         ("LASR", "ON" if dev.laser_on else "OFF"),
         ("SCSP", scsp),
-        ("MESM", m.mesm if dev.laser_on else "IDLE"),  # IDLE when off, as [WIKI] shows
+        ("MESM", mesm),
         ("SBPS", m.sbps(dev.bitrate)),
         ("TIME", f"{dev.timer_ms(now):06X}"),  # hex, same counter as TM1 (SCIP_NOTES 3.4)
         ("STAT", stat),
@@ -154,6 +165,41 @@ def _tm(dev: Scanner, line: bytes, params: bytes, now: float) -> bytes:
         dev.time_adjust = False
         return frame(line, b"00")
     return frame(line, b"01")
+
+
+def _st(dev: Scanner, line: bytes, params: bytes, now: float) -> bytes:
+    """`%ST` (UST series): the sensor state as a 3-digit code with its sum ([LX] `laser_state`)."""
+    if dev.error_code is not None:
+        state = ST_ERROR
+    elif dev.time_adjust:
+        state = ST_TIME_ADJUST
+    elif dev.streaming:
+        state = ST_MULTI
+    elif dev.laser_on:
+        state = ST_SINGLE
+    else:
+        state = ST_STANDBY
+    code = state.encode()
+    return frame(line, b"00", [code + codec.checksum(code)])
+
+
+def _rb(dev: Scanner, line: bytes, params: bytes, now: float) -> bytes:
+    """RB: the first asks (01), a second within RB_WINDOW_S reboots: laser off, timer zeroed,
+    defaults back ([SIM], [LX] `reboot`). The emulated reboot is at once (INFERRED: the real
+    one takes about a second, with the link down)."""
+    # The first RB's time is kept on the device itself (set here, read only here).
+    last = getattr(dev, "rb_requested_at", None)
+    if last is None or now - last > RB_WINDOW_S:
+        dev.rb_requested_at = now  # type: ignore[attr-defined]
+        return frame(line, b"01")
+    dev.rb_requested_at = None  # type: ignore[attr-defined]
+    dev.stop_stream()
+    dev.laser_on = False
+    dev.time_adjust = False
+    dev.motor_level = 0
+    dev.bitrate = dev.model.default_bitrate
+    dev.reset_timer(now)
+    return frame(line, b"00")
 
 
 # --- link and motor ---------------------------------------------------------------------------
@@ -252,4 +298,5 @@ HANDLERS: dict[str, Handler] = {
     "VV": _vv, "PP": _pp, "II": _ii, "BM": _bm, "QT": _qt, "RS": _rs, "TM": _tm,
     "SS": _ss, "CR": _cr, "HS": _hs,
     "GD": _gd, "GS": _gd, "GE": _gd, "MD": _md, "MS": _md, "ME": _md,
+    "RB": _rb, "%ST": _st,
 }  # fmt: skip

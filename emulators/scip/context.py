@@ -23,6 +23,9 @@ class Scanner(Protocol):
     high_sensitivity: bool
     error_code: int | None
 
+    @property
+    def streaming(self) -> bool: ...
+
     def timer_ms(self, t: float) -> int: ...
 
     def reset_timer(self, now: float) -> None: ...

@@ -1,4 +1,5 @@
-"""Per-model tables: what a UTM-30LX, URG-04LX and URG-04LX-UG01 say and how they behave.
+"""Per-model tables: what a UTM-30LX, URG-04LX and URG-04LX-UG01 say and how they behave, and
+the Ethernet UTM-30LX-EW and UST-10LX (their strings are mostly INFERRED, see below).
 
 Every string is the real device's (SCIP_NOTES section 3, VERIFIED from captures), every number is
 the PP table or SCIP_NOTES section 5. A custom scanner is one more `ScannerModel`, built with
@@ -64,6 +65,11 @@ class ScannerModel:
     hs_supported: bool = True  # URG-04LX before firmware 3.2.00: no HS (SCIP_NOTES 2.9)
     bitrates: frozenset[int] = frozenset({19200, 38400, 57600, 115200, 250000, 500000, 750000})
     default_bitrate: int = 115200
+    # II MESM per state (idle, single scan, streaming) on models that report the state there
+    # (the Ethernet ones); None: `mesm` while the laser is on, IDLE while it is off.
+    mesm_by_state: tuple[str, str, str] | None = None
+    # What `%ST` (the UST series' sensor-state command) needs; False: it answers 0E.
+    ethernet: bool = False
 
     @property
     def period_s(self) -> float:
@@ -201,7 +207,56 @@ URG_04LX_UG01 = dataclasses.replace(
     default_bitrate=115200,
 )
 
-MODELS: dict[str, ScannerModel] = {m.name: m for m in (UTM_30LX, URG_04LX, URG_04LX_UG01)}
+# --- the Ethernet models (SCIP over TCP, port 10940; docs/WIRING.md 3) ---------------------------
+# Sources: seqsense/urg_stamped's urg_sim [SIM] (modelled on these two), the UST drivers
+# `hokuyolx` [LX] and Hokuyo's urg_node2, and public clients' test fixtures (PP lines). No byte
+# capture of either device was found: every string below not marked otherwise is INFERRED.
+
+UTM_30LX_EW = dataclasses.replace(
+    UTM_30LX,
+    name="UTM-30LX-EW",
+    vv=(
+        _VEND,  # INFERRED: [SIM] writes "Co., Ltd." with a space; the USB models have none
+        ("PROD", "SOKUIKI Sensor TOP-URG UTM-30LX-EW"),  # INFERRED from the USB model's form
+        ("FIRM", "1.1.0(2011-09-30)"),  # [SIM]'s "1.1.0 (2011-09-30)" without the space,
+        # which urg_library would cut the version at (docs/SCIP.md 6.1)
+        ("PROT", "SCIP 2.2"),  # [SIM]
+        ("SERI", "H1010101"),  # INFERRED: any unit's number
+    ),
+    modl="UTM-30LX-EW",  # [SIM], CersioSim (docs/SCIP.md 3.1); PP otherwise the UTM-30LX's
+    mesm_by_state=("000 Idle", "003 Single_scan", "004 Multi_scan"),  # [SIM]
+    sbps_usb="Ethernet 100 [Mbps]",  # [SIM]
+    stat_ok="Stable 000 no error.",  # [SIM]; urg_library's urg_is_stable accepts it
+    commands=UTM_30LX.commands | {"RB"},
+    ethernet=True,
+)
+
+UST_10LX = dataclasses.replace(
+    UTM_30LX,
+    name="UST-10LX",
+    vv=(
+        _VEND,  # INFERRED
+        ("PROD", "SOKUIKI Sensor UST-10LX"),  # INFERRED
+        ("FIRM", "1.3.0(2014-10-01)"),  # INFERRED
+        ("PROT", "SCIP 2.2"),  # [SIM]
+        ("SERI", "H1420010"),  # INFERRED
+    ),
+    # PP: [LX]'s defaults and several clients' fixtures agree on 20, 30000, 1440, 0, 1080, 540,
+    # 2400 (40 Hz).
+    modl="UST-10LX",
+    dmin=20,
+    dmax=30000,
+    noise=RangeNoise(knee_m=10.0, sigma_near_m=0.040, sigma_far_m=0.040),  # data sheet +-40 mm
+    mesm_by_state=("Measuring by Sensitive Mode",) * 3,  # [SIM]
+    sbps_usb="Ethernet 100 [Mbps]",  # [SIM]
+    stat_ok="sensor is working normally",  # [SIM]; urg_is_stable accepts it
+    commands=UTM_30LX.commands | {"RB", "%ST"},  # %ST: [LX] forces standby with it
+    ethernet=True,
+)
+
+MODELS: dict[str, ScannerModel] = {
+    m.name: m for m in (UTM_30LX, URG_04LX, URG_04LX_UG01, UTM_30LX_EW, UST_10LX)
+}
 
 
 def model_named(name: str) -> ScannerModel:

@@ -1,4 +1,5 @@
-"""A small SCIP 2.0 client of our own for the horizontal UTM-30LX (no code from the emulators).
+"""A small SCIP 2.0 client of our own for the horizontal UTM-30LX (no code from the emulators),
+on a serial device or, for the Ethernet models, `tcp:HOST:PORT`.
 
 Setup (SCIP_NOTES 2.2-2.4, 6.1): an empty line, `QT`, `PP` for the geometry, then `MD` over the
 full range, cluster 1, count 0 (unlimited), skip 0 (40 Hz) unless a lower rate is asked for. Scans are parsed line by line with a small
@@ -165,11 +166,26 @@ class ScanParser:
         return Scan(self._unwrap(self._stamp), decode_values(payload, 3))
 
 
+def open_link(link: str, timeout: float = SETUP_TIMEOUT_S) -> serial.SerialBase:
+    """A serial device path, or `tcp:HOST:PORT` (an Ethernet scanner, default port 10940),
+    both as a pyserial port (pyserial's `socket://` for TCP)."""
+    if link.startswith("tcp:"):
+        rest = link[4:].removeprefix("//")
+        host, sep, port = rest.rpartition(":")
+        if not sep:
+            host, port = rest, "10940"
+        return serial.serial_for_url(f"socket://{host or '127.0.0.1'}:{port}", timeout=timeout)
+    return serial.Serial(link, baudrate=115200, timeout=timeout)
+
+
 class ScipClient:
-    """The horizontal scanner on a serial device (a pty in the harness), opened raw."""
+    """The horizontal scanner on a serial device (a pty in the harness) opened raw, or on
+    `tcp:HOST:PORT`."""
 
     def __init__(self, path: str) -> None:
-        self.port = serial.Serial(path, baudrate=115200, timeout=SETUP_TIMEOUT_S)
+        self.port = open_link(path)
+        # pyserial's socket:// counts "readable" as 1 waiting byte: read in big pieces there.
+        self._chunk = 65536 if path.startswith("tcp:") else 0
         self.geometry: Geometry | None = None
         self.parser: ScanParser | None = None
 
@@ -244,7 +260,7 @@ class ScipClient:
         With `drain`, keeps reading until nothing is left (another link's backlog)."""
         assert self.parser is not None, "start() first"
         while True:
-            n = self.port.in_waiting
+            n = self._chunk or self.port.in_waiting
             data = self.port.read(n if n else (0 if drain else 1))
             if data:
                 yield from self.parser.feed(data)

@@ -11,7 +11,7 @@ from emulators.scip.room import DefaultRoom
 
 
 def test_named_models():
-    assert set(MODELS) == {"UTM-30LX", "URG-04LX", "URG-04LX-UG01"}
+    assert set(MODELS) == {"UTM-30LX", "URG-04LX", "URG-04LX-UG01", "UTM-30LX-EW", "UST-10LX"}
     assert model_named("UTM-30LX").period_s == pytest.approx(0.025)
     assert model_named("URG-04LX").period_s == pytest.approx(0.1)
     with pytest.raises(ValueError, match="LMS200"):
