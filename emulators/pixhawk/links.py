@@ -6,7 +6,14 @@ Forms (pymavlink's and MAVSDK's spellings both work):
 - `udpin:HOST:PORT` / `udpin://HOST:PORT` / `udp:HOST:PORT`: listen there; every address heard
   from becomes a peer and gets everything sent (several clients on one link work).
 - a device path, `serial:PATH[:BAUD]` or `serial://PATH:BAUD`: a pty (`PtyPort`) with PATH as its
-  stable symlink (`pty:` alone, or an empty path, means no symlink).
+  stable symlink (`pty:` alone, or an empty path, means no symlink), as every run has used;
+  `pty:PATH[:BAUD]` says so explicitly.
+- `serial:DEVICE[:BAUD]` where DEVICE exists and is a character device that is not one of our
+  own pty links (a symlink into /dev/pts is a stale link and is replaced by a new pty): that
+  existing device opened with pyserial (a USB-serial adapter to the onboard computer's UART,
+  a USB gadget port), output paced at BAUD (`DeviceSerialLink`, docs/WIRING.md 2).
+- `tcp:HOST:PORT` / `tcp://HOST:PORT`: a TCP server, one client at a time, a new one taking over
+  (PX4 offers MAVLink over TCP the same way; `TcpLink`).
 
 Only loopback addresses are accepted unless `allow_nonlocal=True`. Every link has a `tap`
 (direction "rx"/"tx", bytes, simulated time) for the recorder, and `on_bytes(data, now)` set by
@@ -17,13 +24,16 @@ from __future__ import annotations
 
 import errno
 import ipaddress
+import os
 import selectors
 import socket
+import stat
 from collections.abc import Callable
 from typing import Protocol
 
 from emulators.loop import Device, LoopDevice
 from emulators.pty import PtyPort
+from emulators.transports import SerialDevicePort, TcpPort
 
 Tap = Callable[[str, bytes, float], None]
 Deliver = Callable[[bytes, float], None]  # bytes and the simulated time they pass at
@@ -103,6 +113,25 @@ class UdpLink(LoopDevice):
             self.peers.append((host, port))
         self.local = self.sock.getsockname()
         self.url = f"udp{mode}:{host}:{port if mode == 'out' else self.local[1]}"
+        self.heard: set[tuple[str, int]] = set()  # addresses something arrived from
+
+    # What the harness asks of a link's port (DeviceGate): a UDP link is "connected" once a
+    # datagram has arrived from someone, and counts each address it heard from.
+    @property
+    def port(self) -> UdpLink:
+        return self
+
+    @property
+    def connected(self) -> bool:
+        return bool(self.heard)
+
+    @property
+    def connects(self) -> int:
+        return len(self.heard)
+
+    @property
+    def path(self) -> str:
+        return self.url
 
     def send(self, data: bytes, now: float) -> None:
         if self.sock.fileno() < 0:
@@ -142,6 +171,7 @@ class UdpLink(LoopDevice):
                 raise
             if addr not in self.peers:
                 self.peers.append(addr)
+            self.heard.add(addr)
             self.rx_bytes += len(data)
             if self.tap is not None:
                 self.tap("rx", data, now)
@@ -149,17 +179,16 @@ class UdpLink(LoopDevice):
                 self.on_bytes(data, now)
 
 
-class SerialLink:
-    """The companion link: MAVLink over a pty, optionally behind a stable symlink."""
+class PortLink:
+    """MAVLink over any byte port of emulators.transports (a pty, a TCP server, an existing
+    serial device): the stub's side of the port's callbacks."""
 
-    def __init__(self, symlink: str | None = None, *, baud: int | None = None,
-                 tap: Tap | None = None) -> None:
+    port: PtyPort | TcpPort | SerialDevicePort
+    url: str
+
+    def _init_callbacks(self) -> None:
         self.on_bytes: Callable[[bytes, float], None] | None = None
         self.on_connect: Callable[[float], None] | None = None
-        self.baud_nominal = baud
-        self.port = PtyPort(symlink or None, tap=tap, on_bytes=self._rx,
-                            on_connect=self._connected)
-        self.url = f"serial:{self.port.path}:{baud or 921600}"
 
     @property
     def tap(self) -> Tap | None:
@@ -206,6 +235,59 @@ class SerialLink:
         self.port.poll_connection(now)
 
 
+class SerialLink(PortLink):
+    """The companion link: MAVLink over a pty, optionally behind a stable symlink."""
+
+    def __init__(self, symlink: str | None = None, *, baud: int | None = None,
+                 tap: Tap | None = None) -> None:
+        self._init_callbacks()
+        self.baud_nominal = baud
+        self.port = PtyPort(symlink or None, tap=tap, on_bytes=self._rx,
+                            on_connect=self._connected)
+        self.url = f"serial:{self.port.path}:{baud or 921600}"
+
+
+class DeviceSerialLink(PortLink):
+    """The companion link on an existing serial device (pyserial), paced at `baud`."""
+
+    def __init__(self, device: str, *, baud: int | None = None, tap: Tap | None = None) -> None:
+        self._init_callbacks()
+        self.baud_nominal = baud
+        self.port = SerialDevicePort(device, baud, on_bytes=self._rx, on_connect=self._connected)
+        self.port.tap = tap
+        self.url = self.port.path
+
+    def describe(self) -> dict:
+        return {"url": self.url, "path": self.port.path, "device": self.port.device}
+
+
+class TcpLink(PortLink):
+    """The companion link as a TCP server (one client, a new one takes over)."""
+
+    def __init__(self, host: str, port: int, *, tap: Tap | None = None,
+                 allow_nonlocal: bool = False) -> None:
+        self._init_callbacks()
+        self.port = TcpPort(_check_host(host, allow_nonlocal), port, on_bytes=self._rx,
+                            on_connect=self._connected)
+        self.port.tap = tap
+        self.url = self.port.path
+
+    def describe(self) -> dict:
+        return {"url": self.url, "path": self.port.path, "peer": self.port.describe()["peer"]}
+
+
+def is_existing_device(path: str) -> bool:
+    """Whether `path` is an existing serial device to open with pyserial, rather than the place
+    for a pty's stable link: a character device, reached directly or through a symlink that
+    does not point into /dev/pts (such a link is an emulator's, stale or live)."""
+    try:
+        if os.path.islink(path) and os.path.realpath(path).startswith("/dev/pts/"):
+            return False
+        return stat.S_ISCHR(os.stat(path).st_mode)
+    except OSError:
+        return False
+
+
 def _host_port(rest: str, url: str) -> tuple[str, int]:
     host, sep, port = rest.rpartition(":")
     if not sep or not port.isdigit():
@@ -214,7 +296,7 @@ def _host_port(rest: str, url: str) -> tuple[str, int]:
 
 
 def make_link(url: str, *, tap: Tap | None = None, allow_nonlocal: bool = False,
-              local_port: int = 0) -> UdpLink | SerialLink:
+              local_port: int = 0) -> UdpLink | PortLink:
     """One factory for every link the stub serves (see the module docstring for the forms)."""
     scheme, sep, rest = url.partition(":")
     if sep and rest.startswith("//"):
@@ -224,11 +306,16 @@ def make_link(url: str, *, tap: Tap | None = None, allow_nonlocal: bool = False,
         mode = "out" if scheme == "udpout" else "in"
         return UdpLink(mode, host, port, local_port=local_port, tap=tap,
                        allow_nonlocal=allow_nonlocal)
+    if scheme == "tcp" and sep:
+        host, port = _host_port(rest, url)
+        return TcpLink(host, port, tap=tap, allow_nonlocal=allow_nonlocal)
     if scheme in ("serial", "pty") and sep:
         path, baud = rest, None
         head, sep2, tail = rest.rpartition(":")
         if sep2 and tail.isdigit():
             path, baud = head, int(tail)
+        if scheme == "serial" and path and is_existing_device(path):
+            return DeviceSerialLink(path, baud=baud, tap=tap)
         return SerialLink(path or None, baud=baud, tap=tap)
     if scheme == "pty" and not sep:
         return SerialLink(None, tap=tap)
@@ -238,5 +325,5 @@ def make_link(url: str, *, tap: Tap | None = None, allow_nonlocal: bool = False,
         if sep2 and tail.isdigit():
             path, baud = head, int(tail)
         return SerialLink(path, baud=baud, tap=tap)
-    raise LinkError(f"link {url!r}: expected udpout:HOST:PORT, udpin:HOST:PORT, serial:PATH or a "
-                    "device path")
+    raise LinkError(f"link {url!r}: expected udpout:HOST:PORT, udpin:HOST:PORT, tcp:HOST:PORT, "
+                    "serial:PATH[:BAUD], pty:PATH or a device path")
