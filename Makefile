@@ -34,14 +34,15 @@ lint: venv
 test-nav: nav
 	cd nav && $(CARGO) test --release --locked
 
+# In parallel, one worker per core; a file's tests stay on one worker (module fixtures fly once).
 test-py: venv nav
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q -n auto --dist loadfile
 
 test: lint test-nav test-py
 
 # The same Python suite with every core kept busy, as on a shared CI machine.
 test-load: venv nav
-	$(PY) tools/load.py -- $(PY) -m pytest -q
+	$(PY) tools/load.py -- $(PY) -m pytest -q -n auto --dist loadfile
 
 # The main job: fly the office loop with the reference navigator in lockstep, print the verdict
 # and the paths of the report, the PNG and the MCAP recording.

@@ -42,7 +42,7 @@ def rebuild(recording: Path, out: Path | None) -> tuple[Verdict, str, dict[str, 
     truth.write_tum(out / "truth.tum")
     est.write_tum(out / "estimate.tum")
     write_metrics(out / "metrics.json", verdict, {"scenario": sc.name, "rebuilt_from": str(recording)})
-    write_junit(out / "junit.xml", verdict, sc.name, ev.sim_time_s)
+    write_junit(out / "junit.xml", verdict, sc.name, ev.sim_time_s, 0.0)
     write_run_png(sc, ev, None, out / "flight.png")
     files = {k: str(out / v) for k, v in (("report", "report.md"), ("png", "flight.png"), ("metrics", "metrics.json"))}
     write_markdown(out / "report.md", verdict, f"{sc.name} (rebuilt from {recording.name})", files)

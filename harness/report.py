@@ -46,14 +46,18 @@ def write_metrics(path: Path, verdict: Verdict, extra: dict) -> None:
     path.write_text(json.dumps(_json_safe(doc), indent=2, sort_keys=True) + "\n")
 
 
-def write_junit(path: Path, verdict: Verdict, suite: str, sim_time_s: float) -> None:
+def write_junit(path: Path, verdict: Verdict, suite: str, sim_time_s: float,
+                wall_s: float | None = None) -> None:
+    """JUnit's `time` is wall seconds, as CI systems read it; the simulated span is a property."""
     ts = ET.Element(
         "testsuite",
         name=suite,
         tests=str(len(verdict.lines)),
         failures=str(len(verdict.failures())),
-        time=f"{sim_time_s:.3f}",
+        time=f"{(wall_s if wall_s is not None else 0.0):.3f}",
     )
+    props = ET.SubElement(ts, "properties")
+    ET.SubElement(props, "property", name="sim_time_s", value=f"{sim_time_s:.3f}")
     for line in verdict.lines:
         case = ET.SubElement(ts, "testcase", classname=suite, name=line.criterion)
         if not line.passed:

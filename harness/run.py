@@ -205,16 +205,21 @@ def _finish(
     ev.truth.write_tum(files["truth"])
     ev.estimate.write_tum(files["estimate"])
     files["metrics"] = out / "metrics.json"
-    write_metrics(files["metrics"], verdict, {"scenario": sc.name, "end_reason": end.text})
+    extra = {"scenario": sc.name, "end_reason": end.text, "sim_s": ev.sim_time_s,
+             "wall_s": round(time.monotonic() - wall0, 3)}
+    write_metrics(files["metrics"], verdict, extra)
     gold = goldens.golden_dir(sc.name, opts.golden_root)
-    if opts.golden and gold.exists():
+    # A golden is the scenario flown in lockstep at its own seed (`hil golden update`): another
+    # seed or timing mode is another flight, judged against the truth alone.
+    same_flight = (opts.seed in (None, sc.seed)) and (opts.mode or sc.timing.mode) == "lockstep"
+    if opts.golden and gold.exists() and same_flight:
         tol = {}
         if sc.criteria.golden_tolerance_m is not None:
             tol["trajectory_m"] = sc.criteria.golden_tolerance_m
         verdict.lines.extend(goldens.compare(out, gold, tol))
-        write_metrics(files["metrics"], verdict, {"scenario": sc.name, "end_reason": end.text})
+        write_metrics(files["metrics"], verdict, extra)
     files["junit"] = out / "junit.xml"
-    write_junit(files["junit"], verdict, sc.name, ev.sim_time_s)
+    write_junit(files["junit"], verdict, sc.name, ev.sim_time_s, time.monotonic() - wall0)
     # After Ctrl-C someone waits for the prompt: the picture (seconds of plotting on a busy
     # machine) is left to `hil report`, which rebuilds it from the finalized recording.
     if end.kind is not EndKind.INTERRUPTED:
@@ -227,7 +232,9 @@ def _finish(
             files.pop("png")
             print(f"hil: could not draw the flight: {e}", file=sys.stderr)
     files["report"] = out / "report.md"
-    write_markdown(files["report"], verdict, f"{sc.name}: {end.text}", {k: str(v) for k, v in files.items()})
+    write_markdown(files["report"], verdict,
+                   f"{sc.name}: {end.text} after {ev.sim_time_s:.1f} s simulated "
+                   f"({time.monotonic() - wall0:.1f} s wall)", {k: str(v) for k, v in files.items()})
     recorder.json("/verdict", ev.sim_time_s, json.loads(json.dumps(verdict.to_dict(), default=str)))
     nav = session.nav
     if nav is not None and nav.stderr_path.exists():

@@ -58,6 +58,11 @@ def test_report_files(hop):
     assert doc["passed"] is True
     suite = ET.parse(hop.files["junit"]).getroot()
     assert suite.get("failures") == "0" and int(suite.get("tests")) >= 5
+    # JUnit's time is wall seconds (as CI reads it); the simulated span is a property beside it.
+    props = {p.get("name"): float(p.get("value")) for p in suite.iter("property")}
+    assert props["sim_time_s"] == pytest.approx(hop.sim_s, abs=1e-3)
+    assert 0 < float(suite.get("time")) <= hop.wall_s + 1e-3
+    assert 0 < doc["wall_s"] <= hop.wall_s and doc["sim_s"] == pytest.approx(hop.sim_s)
     assert "PASS" in hop.files["report"].read_text()
     assert hop.files["png"].read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
