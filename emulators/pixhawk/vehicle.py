@@ -34,6 +34,11 @@ from emulators.loop import LoopDevice
 G = 9.80665
 
 
+def _clip(x: float, lo: float, hi: float) -> float:
+    """np.clip of one scalar (NaN stays NaN)."""
+    return lo if x < lo else hi if x > hi else x
+
+
 def wrap_pi(a: float) -> float:
     """An angle in [-pi, pi)."""
     return (a + math.pi) % (2.0 * math.pi) - math.pi
@@ -123,6 +128,9 @@ class Vehicle(LoopDevice):
         self.state.t = t0
         n = int(round(self.p.history_s / self.p.dt)) + 2
         self._hist: deque[tuple[float, ...]] = deque(maxlen=n)
+        # Steps in the history whose yaw jumps by pi or more (np.unwrap's `discont`, NaN too):
+        # while there are none, unwrapping the history changes nothing.
+        self._wraps = 0
         self._record()
 
     @property
@@ -147,7 +155,7 @@ class Vehicle(LoopDevice):
     def force_yaw(self, yaw: float) -> None:
         """Set the true heading (rad, ENU) at once, as if the vehicle were turned by hand."""
         self.state.yaw = wrap_pi(yaw)
-        self._hist.pop()  # the pose at this instant is the new one
+        self._pop_record()  # the pose at this instant is the new one
         self._record()
 
     def set_wind(self, wind: tuple[float, float, float]) -> None:
@@ -169,7 +177,26 @@ class Vehicle(LoopDevice):
         """Poses (N, 6) interpolated linearly at `times` within the recent history (clamped at
         its ends). Yaw is interpolated unwrapped, so a crossing of +-pi does not sweep back."""
         times = np.atleast_1d(np.asarray(times, float))
-        h = np.array(self._hist)
+        hist = self._hist
+        if self._wraps == 0 and len(hist) > 1 and len(times):
+            # Only the steps around `times` matter to a linear interpolation (the two that
+            # bracket each time, or the ends it is clamped to), and with no jump of pi in the
+            # history unwrapping changes nothing: the same figures from a few rows.
+            t_lo = float(times.min())
+            rows = []
+            for row in reversed(hist):
+                rows.append(row)
+                if row[0] <= t_lo and len(rows) > 1:
+                    break
+            rows.reverse()
+            if len(rows) > 1:
+                h = np.array(rows)
+                out = np.empty((len(times), 6))
+                for k in range(5):
+                    out[:, k] = np.interp(times, h[:, 0], h[:, 1 + k])
+                out[:, 5] = (np.interp(times, h[:, 0], h[:, 6]) + np.pi) % (2 * np.pi) - np.pi
+                return out
+        h = np.array(hist)
         if len(h) == 1:
             return np.repeat(h[:, 1:], len(times), axis=0)
         out = np.empty((len(times), 6))
@@ -195,26 +222,34 @@ class Vehicle(LoopDevice):
     def _thrust_fraction(self) -> float:
         if not self.command.thrust_on or self.state.crashed:
             return 0.0
-        working = self.p.motors - len(self.motors_failed & set(range(1, self.p.motors + 1)))
+        failed = self.motors_failed
+        if not failed:
+            return self.p.motors / self.p.motors
+        working = self.p.motors - len(failed & set(range(1, self.p.motors + 1)))
         return working / self.p.motors
 
     def step(self) -> None:
-        """One fixed step of `dt` (semi-implicit Euler)."""
+        """One fixed step of `dt` (semi-implicit Euler).
+
+        Plain floats, not 3-vectors: the same IEEE operations in the same order as the vector
+        form (each component on its own), at a fraction of the cost at 250 Hz."""
         p, s, c = self.p, self.state, self.command
         dt = p.dt
         thrust_frac = self._thrust_fraction()
         powered = thrust_frac > 0.0
+        v = s.vel
+        vx, vy, vz = float(v[0]), float(v[1]), float(v[2])
 
         # Vertical: velocity loop -> acceleration target -> lag.
         if c.az is not None:
             az_target = c.az
             self._vz_int = 0.0
         else:
-            err = (c.vz or 0.0) - s.vel[2]
+            err = (c.vz or 0.0) - vz
             az_target = p.vz_gain * err + p.vz_int_gain * self._vz_int
             if abs(az_target) < p.az_max and not s.landed:
                 self._vz_int += err * dt  # anti-windup: hold the integral while saturated
-        az_target = float(np.clip(az_target, -p.az_max, p.az_max))
+        az_target = float(_clip(az_target, -p.az_max, p.az_max))
         if not powered:
             az_target = -G  # no thrust: the lag below lets the thrust decay, not vanish
             self._vz_int = 0.0
@@ -238,7 +273,7 @@ class Vehicle(LoopDevice):
         yaw_rate = 0.0
         if c.yaw is not None and powered and not s.landed:
             yaw_rate = wrap_pi(c.yaw - s.yaw) / p.yaw_tau_s
-            yaw_rate = float(np.clip(yaw_rate, -p.yaw_rate_max, p.yaw_rate_max))
+            yaw_rate = float(_clip(yaw_rate, -p.yaw_rate_max, p.yaw_rate_max))
 
         k = min(1.0, dt / p.tilt_tau_s)
         roll_rate = (roll_d - s.roll) * k / dt
@@ -252,31 +287,46 @@ class Vehicle(LoopDevice):
         cr, sr = math.cos(s.roll), math.sin(s.roll)
         cp, sp = math.cos(s.pitch), math.sin(s.pitch)
         cy, sy = math.cos(s.yaw), math.sin(s.yaw)
-        bz = np.array([cr * sp * cy + sr * sy, cr * sp * sy - sr * cy, cr * cp])
-        thrust = max(0.0, (G + s.az_actual) / max(bz[2], 0.2)) * thrust_frac if powered else 0.0
-        acc = thrust * bz - p.drag_per_s * (s.vel - self.wind)
-        acc[2] -= G
+        bx, by, bz = cr * sp * cy + sr * sy, cr * sp * sy - sr * cy, cr * cp
+        thrust = max(0.0, (G + s.az_actual) / max(bz, 0.2)) * thrust_frac if powered else 0.0
+        w = self.wind
+        drag = p.drag_per_s
+        accx = thrust * bx - drag * (vx - float(w[0]))
+        accy = thrust * by - drag * (vy - float(w[1]))
+        accz = thrust * bz - drag * (vz - float(w[2]))
+        accz -= G
         if p.turbulence_std > 0:
-            acc += self.rng.normal(0.0, p.turbulence_std, 3)
+            tx, ty, tz = self.rng.normal(0.0, p.turbulence_std, 3).tolist()
+            accx += tx
+            accy += ty
+            accz += tz
 
-        vel = s.vel + acc * dt
-        pos = s.pos + vel * dt
+        vx = vx + accx * dt
+        vy = vy + accy * dt
+        vz = vz + accz * dt
+        q = s.pos
+        px = float(q[0]) + vx * dt
+        py = float(q[1]) + vy * dt
+        pz = float(q[2]) + vz * dt
         # Ground contact: the floor pushes back; resting on it there is no sliding.
-        if pos[2] <= self.ground_z:
-            pos[2] = self.ground_z
-            if vel[2] < 0:
-                vel[2] = 0.0
+        ground = self.ground_z
+        if pz <= ground:
+            pz = ground
+            if vz < 0:
+                vz = 0.0
             s.on_ground = True
-        elif pos[2] > self.ground_z + 1e-4:
+        elif pz > ground + 1e-4:
             s.on_ground = False
-        lifting = powered and thrust * bz[2] > G
+        lifting = powered and thrust * bz > G
         s.landed = s.on_ground and not lifting
         if s.landed:
-            vel[:] = 0.0
-            acc[:] = 0.0
+            vx = vy = vz = 0.0
+            accx = accy = accz = 0.0
             s.roll *= 1.0 - k  # the gear levels the airframe on the floor
             s.pitch *= 1.0 - k
-        s.acc, s.vel, s.pos = acc, vel, pos
+        s.acc = np.array([accx, accy, accz])
+        s.vel = np.array([vx, vy, vz])
+        s.pos = np.array([px, py, pz])
 
         self._steps += 1
         s.t = self._t0 + self._steps * dt
@@ -286,10 +336,25 @@ class Vehicle(LoopDevice):
                 s.crashed = str(hit)
                 if self.on_crash is not None:
                     self.on_crash(s.crashed, s.t)
-        self._record()
+        self._record_xyz(s.t, px, py, pz)
         if self.on_step is not None:
             self.on_step(s)
 
     def _record(self) -> None:
         s = self.state
-        self._hist.append((s.t, s.pos[0], s.pos[1], s.pos[2], s.roll, s.pitch, s.yaw))
+        self._record_xyz(s.t, float(s.pos[0]), float(s.pos[1]), float(s.pos[2]))
+
+    def _record_xyz(self, t: float, x: float, y: float, z: float) -> None:
+        s = self.state
+        h = self._hist
+        if len(h) == h.maxlen and len(h) >= 2 and not abs(h[1][6] - h[0][6]) < math.pi:
+            self._wraps -= 1  # the oldest step leaves the history
+        if h and not abs(s.yaw - h[-1][6]) < math.pi:
+            self._wraps += 1
+        h.append((t, x, y, z, s.roll, s.pitch, s.yaw))
+
+    def _pop_record(self) -> None:
+        h = self._hist
+        if len(h) >= 2 and not abs(h[-1][6] - h[-2][6]) < math.pi:
+            self._wraps -= 1
+        h.pop()

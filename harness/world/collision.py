@@ -7,6 +7,7 @@ it); going below it by more than `FLOOR_TOLERANCE_M` is.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -14,6 +15,10 @@ import numpy as np
 from harness.world.model import World
 
 FLOOR_TOLERANCE_M = 0.02
+# Broadphase: a plan grid of this cell size (m) lists what could touch a cylinder in each cell.
+CELL_M = 1.0
+# Every footprint is widened by this much beyond the radius, so rounding never hides a contact.
+MARGIN_M = 0.05
 
 
 @dataclass(frozen=True)
@@ -32,13 +37,69 @@ def _overlap_z(z: np.ndarray, lo: float, hi: float) -> np.ndarray:
     return (z[:, 0] < hi) & (z[:, 1] > lo)
 
 
+class _Grid:
+    """Which plan cells anything of a world comes within `reach` of (its footprint's bounding
+    box widened by `reach`). A cell not listed has nothing a cylinder of radius < `reach` there
+    could touch, so the exact test can be skipped: it would find no positive penetration."""
+
+    def __init__(self, world: World, reach: float) -> None:
+        arr = world.arrays
+        boxes = []  # (xmin, ymin, xmax, ymax) of every footprint
+        for x0, y0, x1, y1 in arr.wall_seg.tolist():
+            boxes.append((min(x0, x1), min(y0, y1), max(x0, x1), max(y0, y1)))
+        for corners in arr.box_corners.tolist():
+            xs, ys = [c[0] for c in corners], [c[1] for c in corners]
+            boxes.append((min(xs), min(ys), max(xs), max(ys)))
+        for (cx, cy), r in zip(arr.pil_center.tolist(), arr.pil_radius.tolist(), strict=True):
+            boxes.append((cx - r, cy - r, cx + r, cy + r))
+        self.cells: set[tuple[int, int]] = set()
+        self.everywhere = False
+        for x0, y0, x1, y1 in boxes:
+            span = (x1 - x0 + 2 * reach) / CELL_M * (y1 - y0 + 2 * reach) / CELL_M
+            if not all(math.isfinite(v) for v in (x0, y0, x1, y1)) or span > 1e6:
+                self.everywhere = True  # nothing to gain: always test exactly
+                return
+            for i in range(math.floor((x0 - reach) / CELL_M), math.floor((x1 + reach) / CELL_M) + 1):
+                for j in range(math.floor((y0 - reach) / CELL_M),
+                               math.floor((y1 + reach) / CELL_M) + 1):
+                    self.cells.add((i, j))
+
+    def near(self, x: float, y: float) -> bool:
+        if self.everywhere or not (math.isfinite(x) and math.isfinite(y)):
+            return True
+        return (math.floor(x / CELL_M), math.floor(y / CELL_M)) in self.cells
+
+
+_GRIDS: dict[tuple[int, float], tuple[World, _Grid]] = {}
+
+
+def _grid(world: World, radius: float) -> _Grid:
+    key = (id(world), radius)
+    got = _GRIDS.get(key)
+    if got is None or got[0] is not world:
+        if len(_GRIDS) > 64:
+            _GRIDS.clear()
+        got = (world, _Grid(world, abs(radius) + MARGIN_M))
+        _GRIDS[key] = got
+    return got[1]
+
+
 def collision(world: World, pos: np.ndarray | tuple[float, float, float], radius: float,
               height: float) -> Hit | None:
     """The deepest intersection of the cylinder with anything in `world`, or None."""
     x, y, z = (float(v) for v in pos)
     lo, hi = z, z + height
-    arr = world.arrays
     best: Hit | None = None
+    if not _grid(world, radius).near(x, y):
+        # Far from every wall, box and pillar: only the floor and the ceiling can be touched.
+        if lo < world.floor_m - FLOOR_TOLERANCE_M:
+            best = Hit("floor", "floor", world.floor_m - lo) if world.floor_m - lo > 0.0 else None
+        if hi > world.ceiling_m:
+            pen = hi - world.ceiling_m
+            if pen > 0.0 and (best is None or pen > best.penetration_m):
+                best = Hit("ceiling", "ceiling", pen)
+        return best
+    arr = world.arrays
 
     def keep(kind: str, ident: str, pen: float) -> None:
         nonlocal best
