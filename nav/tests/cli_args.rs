@@ -105,7 +105,7 @@ fn bad_link_and_missing_device_exit_2() {
         "--lidar-v",
         "/dev/null",
         "--mavlink",
-        "udp:127.0.0.1:14550",
+        "udp:127.0.0.1",
         "--mission",
         m,
     ]);

@@ -6,6 +6,8 @@ use orthonav::config::{Config, TranslationMode};
 use orthonav::mission::Mission;
 use std::path::PathBuf;
 
+use super::port::is_network;
+
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum Translation {
     Points,
@@ -18,13 +20,14 @@ pub enum Translation {
 #[derive(Debug, Parser)]
 #[command(name = "orthonav", version)]
 pub struct Args {
-    /// Horizontal scanner (UTM-30LX) serial device.
+    /// Horizontal scanner (UTM-30LX) serial device, or `tcp:HOST:PORT` (an Ethernet model).
     #[arg(long, value_name = "PATH")]
     pub lidar_h: PathBuf,
-    /// Vertical scanner (URG-04LX) serial device.
+    /// Vertical scanner (URG-04LX) serial device, or `tcp:HOST:PORT`.
     #[arg(long, value_name = "PATH")]
     pub lidar_v: PathBuf,
-    /// Autopilot link, `serial:PATH:BAUD` (or `serial:PATH`, 921600 baud).
+    /// Autopilot link: `serial:PATH:BAUD` (or `serial:PATH`, 921600 baud), `udp:HOST:PORT`
+    /// (listen there, answer the sender), `udpout:HOST:PORT` or `tcp:HOST:PORT`.
     #[arg(long, value_name = "serial:PATH:BAUD")]
     pub mavlink: String,
     /// Mission file (TOML, map frame).
@@ -59,18 +62,35 @@ fn parse_rate(s: &str) -> Result<u32, String> {
     }
 }
 
-/// The autopilot serial link.
+/// The autopilot link: a serial path and its rate, or a network link (`path` is then the whole
+/// `udp:`/`udpout:`/`tcp:` string, for `Port::open`, and `baud` is 0).
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct SerialLink {
     pub path: String,
     pub baud: u32,
 }
 
-/// Parse `serial:PATH:BAUD` or `serial:PATH`.
+const LINK_FORMS: &str =
+    "expected serial:PATH:BAUD, udp:HOST:PORT, udpout:HOST:PORT or tcp:HOST:PORT";
+
+/// Parse `serial:PATH:BAUD`, `serial:PATH`, or a network link with HOST:PORT.
 pub fn parse_link(text: &str) -> Result<SerialLink, String> {
+    if is_network(text) {
+        let (_, addr) = text.split_once(':').unwrap_or_default();
+        let ok = addr
+            .rsplit_once(':')
+            .is_some_and(|(h, p)| !h.is_empty() && p.parse::<u16>().is_ok());
+        if !ok {
+            return Err(format!("--mavlink {text:?}: {LINK_FORMS}"));
+        }
+        return Ok(SerialLink {
+            path: text.to_string(),
+            baud: 0,
+        });
+    }
     let rest = text
         .strip_prefix("serial:")
-        .ok_or_else(|| format!("--mavlink {text:?}: expected serial:PATH:BAUD"))?;
+        .ok_or_else(|| format!("--mavlink {text:?}: {LINK_FORMS}"))?;
     if let Some((path, baud)) = rest.rsplit_once(':') {
         if let Ok(b) = baud.parse::<u32>() {
             if b == 0 || path.is_empty() {
@@ -134,11 +154,17 @@ pub fn load(args: Args) -> Result<Setup, String> {
         .validate()
         .map_err(|e| format!("configuration: {}", one_line(&e)))?;
     for (flag, p) in [("--lidar-h", &args.lidar_h), ("--lidar-v", &args.lidar_v)] {
+        let text = p.to_string_lossy();
+        if text.starts_with("tcp:") {
+            // A network scanner is connected (and reconnected) by the run, like a device path
+            // that comes and goes.
+            continue;
+        }
         if !p.exists() {
             return Err(format!("{flag} {}: no such device", p.display()));
         }
     }
-    if !std::path::Path::new(&link.path).exists() {
+    if !is_network(&link.path) && !std::path::Path::new(&link.path).exists() {
         return Err(format!("--mavlink {}: no such device", link.path));
     }
     Ok(Setup {
@@ -163,7 +189,15 @@ mod tests {
             })
         );
         assert_eq!(parse_link("serial:/tmp/x").map(|l| l.baud), Ok(921_600));
-        assert!(parse_link("udp:1.2.3.4:5").is_err());
+        assert_eq!(
+            parse_link("udp:127.0.0.1:14540").map(|l| l.path),
+            Ok("udp:127.0.0.1:14540".into())
+        );
+        assert!(parse_link("tcp:127.0.0.1:5760").is_ok());
+        assert!(parse_link("udpout:127.0.0.1:14580").is_ok());
+        assert!(parse_link("udp:1.2.3.4").is_err());
+        assert!(parse_link("tcp::5760").is_err());
+        assert!(parse_link("ttyS1").is_err());
         assert!(parse_link("serial:").is_err());
     }
 }
