@@ -118,12 +118,18 @@ class EventLoop:
         # this machine is. Read only while time stands still (a hold), so every byte is taken
         # in at an instant set by the data: the hold it arrived in, or the next one.
         self.read_only_while_held = read_only_while_held and mode == "lockstep"
+        # Called at the end of every iteration: deferred output goes out (`pty.OutputBatch`).
+        self._flushes: list[Callable[[], None]] = []
 
     def add(self, device: Device) -> None:
         self._devices.append(device)
 
     def remove(self, device: Device) -> None:
         self._devices.remove(device)
+
+    def add_flush(self, flush: Callable[[], None]) -> None:
+        """`flush()` runs at the end of every iteration, before the loop next waits."""
+        self._flushes.append(flush)
 
     def hold(self, released: Callable[[], bool], timeout_s: float, label: str = "") -> None:
         """Lockstep only: freeze simulated time until `released()` (checked as bytes arrive)."""
@@ -167,6 +173,13 @@ class EventLoop:
 
     def run_once(self) -> None:
         """Wait for I/O or the next event (as the mode allows), then dispatch both."""
+        try:
+            self._iterate()
+        finally:
+            for flush in self._flushes:
+                flush()
+
+    def _iterate(self) -> None:
         self.stats.iterations += 1
         now = self.clock.now
         for d in self._devices:

@@ -9,6 +9,9 @@ Why each piece is here (measured on Linux, see SCIP_NOTES section 7.3):
   drops whole writes beyond its limit and counts the bytes, and nothing is queued while no client
   is connected (stale scans must not reach the next client);
 - RS-232 links can be paced at a baud rate (10 bits per byte); USB CDC-ACM devices are not.
+- with an `OutputBatch` (the lockstep rig sets one), what an unpaced port is given while its
+  queue is empty waits for the end of the loop's iteration and goes out in one write: the same
+  bytes in the same order at the same simulated instants, in fewer system calls.
 
 Time: the port never reads the wall clock. Pacing uses the simulated time passed to `write` and
 `advance`; the event loop decides how simulated time relates to the wall.
@@ -28,6 +31,24 @@ from pathlib import Path
 
 BITS_PER_BYTE = 10  # start bit, 8 data bits, stop bit
 PACED_BURST = 64  # bytes per burst on a paced link
+
+
+class OutputBatch:
+    """Ports with deferred output, flushed in the order they were first written to. The event
+    loop calls `flush` at the end of every iteration (`EventLoop.add_flush`)."""
+
+    def __init__(self) -> None:
+        self._ports: list[PtyPort] = []
+
+    def add(self, port: PtyPort) -> None:
+        self._ports.append(port)
+
+    def flush(self) -> None:
+        if not self._ports:
+            return
+        ports, self._ports = self._ports, []
+        for port in ports:
+            port.flush_pending()
 
 
 class PtyPort:
@@ -58,6 +79,9 @@ class PtyPort:
         self.connected = False
         self._queue: deque[bytes] = deque()
         self._queued = 0
+        # Deferred writes (data, sim time) while `batch` is set; see the module docstring.
+        self.batch: OutputBatch | None = None
+        self._pending: list[tuple[bytes, float]] = []
         self._paced_until = 0.0  # sim time when the line is free again (paced links)
         self._master: int | None = None
         self.slave_path = ""
@@ -98,6 +122,7 @@ class PtyPort:
 
     def close(self) -> None:
         """Close the master (a client sees EIO / hang-up) and remove the link if it is ours."""
+        self.flush_pending()  # what was written before closing went out before it
         if self._master is not None:
             os.close(self._master)
             self._master = None
@@ -167,6 +192,11 @@ class PtyPort:
         if self._queued + len(data) > self.out_limit:
             self.dropped_bytes += len(data)
             return False
+        if self.batch is not None and not self.baud and not self._queue:
+            if not self._pending:
+                self.batch.add(self)
+            self._pending.append((data, now))
+            return True
         self._queue.append(data)
         self._queued += len(data)
         self._flush(now)
@@ -175,6 +205,48 @@ class PtyPort:
     def _drop_queue(self) -> None:
         self._queue.clear()
         self._queued = 0
+        self._pending.clear()
+
+    def flush_pending(self) -> None:
+        """Write the deferred output in one write. The tap sees it as the wire does: one chunk
+        per simulated instant. What the client cannot take yet is queued, as for `write`."""
+        pending = self._pending
+        if not pending:
+            return
+        self._pending = []
+        if self._master is None:
+            return
+        data = pending[0][0] if len(pending) == 1 else b"".join(d for d, _ in pending)
+        try:
+            n = os.write(self._master, data)
+        except BlockingIOError:
+            n = 0
+        except OSError as e:
+            if e.errno not in (errno.EIO, errno.EAGAIN):
+                raise
+            n = 0
+        self.tx_bytes += n
+        if self.tap is not None and n:
+            # One tap per run of writes at the same instant, up to what was written.
+            start, t = 0, pending[0][1]
+            end = 0
+            for d, t_d in pending:
+                if end >= n:
+                    break
+                if t_d != t:
+                    self.tap("tx", data[start:end], t)
+                    start, t = end, t_d
+                end = min(n, end + len(d))
+            self.tap("tx", data[start:end], t)
+        if n < len(data):
+            # The rest waits in the queue, as an unpaced write that did not fit would.
+            off = 0
+            for d, _ in pending:
+                if off + len(d) > n:
+                    rest = d[max(0, n - off):]
+                    self._queue.append(rest)
+                    self._queued += len(rest)
+                off += len(d)
 
     @property
     def queued_bytes(self) -> int:

@@ -17,6 +17,7 @@ from emulators.loop import EventLoop, Periodic, SimClock
 from emulators.pixhawk.impairment import LinkImpairment
 from emulators.pixhawk.stub import PixhawkStub
 from emulators.pixhawk.vehicle import AirframeParams, Vehicle
+from emulators.pty import OutputBatch, PtyPort
 from emulators.scip.device import ScipDevice
 from harness.devices import DeviceGate, ScannerSpec, scanner_pair
 from harness.faults import FaultSchedule, FaultTargets, ScannerTarget
@@ -57,6 +58,7 @@ class Rig:
         stall_timeout_s: float,
         gcs: str | None = None,
         position_source: str = "vision",
+        links: dict[str, str | None] | None = None,  # transports other than ptys (hil run --attach)
     ) -> None:
         self.sc = sc
         self.rec = recorder
@@ -101,7 +103,7 @@ class Rig:
         self.link_impairment = LinkImpairment(np.random.default_rng(_seed(seed, "link")))
         self.stub = PixhawkStub(
             self.vehicle,
-            companion=f"serial:{link_dir / 'ttyS1'}",
+            companion=(links or {}).get("mavlink") or f"serial:{link_dir / 'ttyS1'}",
             companion_filter=self.link_impairment,
             gcs=gcs,
             position_source="truth" if sc.estimate_only else position_source,
@@ -127,9 +129,15 @@ class Rig:
             self.loop, self.clock, link_dir,
             ScannerSpec(sc.devices.lidar_h.model, self.view_h, self._on_scan_h, _seed(seed, "lidar_h")),
             ScannerSpec(sc.devices.lidar_v.model, self.view_v, self._on_scan_v, _seed(seed, "lidar_v")),
-            instant=self.lockstep)
+            instant=self.lockstep, links=links)
         self.lidar_h.port.tap = lambda d, b, t: self.rec.raw("lidar_h", d, t, b)
         self.lidar_v.port.tap = lambda d, b, t: self.rec.raw("lidar_v", d, t, b)
+        # Each iteration's output to a pty goes out in one write per port, in order.
+        self._out_batch = OutputBatch()
+        for port in (self.lidar_h.port, self.lidar_v.port, getattr(self.stub.links[0].link, "port", None)):
+            if isinstance(port, PtyPort):
+                port.batch = self._out_batch
+        self.loop.add_flush(self._out_batch.flush)
         self.lidar_h_path = str(self.lidar_h.port.path)
         self.lidar_v_path = str(self.lidar_v.port.path)
         targets = FaultTargets(
@@ -273,7 +281,8 @@ class Rig:
     def link_values(self) -> dict[str, str]:
         """The template values of the devices' links (docs/CONTRACT.md)."""
         return {"lidar_h": self.lidar_h_path, "lidar_v": self.lidar_v_path,
-                "mavlink": f"serial:{self.mavlink_path}:921600"}
+                "mavlink": f"serial:{self.mavlink_path}:921600" if self.mavlink_path.startswith("/")
+                else self.mavlink_path}
 
     def ended(self, now: float) -> End | None:
         if self.crash is not None:
