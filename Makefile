@@ -7,7 +7,7 @@ STAMP := $(VENV)/.installed
 CARGO ?= cargo
 NAV_BIN := nav/target/release/orthonav
 
-.PHONY: all venv nav test test-py test-nav test-load lint demo bench mutants fuzz-parsers clean
+.PHONY: all venv nav test test-py test-nav test-load lint demo bench mutants fuzz-parsers soak clean
 
 all: test
 
@@ -57,6 +57,10 @@ bench: venv nav
 # Realistic bugs patched into scratch copies of the navigator: every one must fail a scenario.
 mutants: venv nav
 	$(PY) tests/mutants/run.py
+
+# A hundred lockstep flights ending every way a run can end; nothing may build up.
+soak: venv nav
+	$(PY) tools/soak.py --runs 100
 
 # Every parser of the navigator (SCIP replies and streams, MAVLink input, mission and config
 # files) fed 10^7 mutated inputs from the corpus in nav/fuzz/corpus; a panic fails the job.
