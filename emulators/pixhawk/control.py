@@ -94,38 +94,51 @@ class PositionController:
                dt: float) -> ControlOutput:
         P = self.params
         # --- horizontal ---
-        has_pos = not np.isnan(sp.pos[:2]).any()
-        has_vel = not np.isnan(sp.vel[:2]).any()
-        has_acc = not np.isnan(sp.acc[:2]).any()
-        acc_ff = sp.acc[:2] if has_acc else np.zeros(2)
+        # Per component on plain floats: the operations of the 2-vector form, in its order
+        # (hypot stays numpy's, which need not round as math.hypot does).
+        spx, spy = float(sp.pos[0]), float(sp.pos[1])
+        svx, svy = float(sp.vel[0]), float(sp.vel[1])
+        sax, say = float(sp.acc[0]), float(sp.acc[1])
+        has_pos = not (math.isnan(spx) or math.isnan(spy))
+        has_vel = not (math.isnan(svx) or math.isnan(svy))
+        has_acc = not (math.isnan(sax) or math.isnan(say))
+        ffx, ffy = (sax, say) if has_acc else (0.0, 0.0)
         if has_pos or has_vel:
-            v_sp = np.zeros(2)
+            vx_sp = vy_sp = 0.0
             if has_pos:
-                v_sp = float(P["MPC_XY_P"]) * (sp.pos[:2] - pos[:2])
+                kp = float(P["MPC_XY_P"])
+                vx_sp, vy_sp = kp * (spx - float(pos[0])), kp * (spy - float(pos[1]))
                 cruise = float(P["MPC_XY_CRUISE"])
-                n = float(np.hypot(*v_sp))
+                n = float(np.hypot(vx_sp, vy_sp))
                 if n > cruise:
-                    v_sp *= cruise / n
+                    f = cruise / n
+                    vx_sp, vy_sp = vx_sp * f, vy_sp * f
             if has_vel:
-                v_sp = v_sp + sp.vel[:2]
+                vx_sp, vy_sp = vx_sp + svx, vy_sp + svy
             vmax = float(P["MPC_XY_VEL_MAX"])
-            n = float(np.hypot(*v_sp))
+            n = float(np.hypot(vx_sp, vy_sp))
             if n > vmax:
-                v_sp *= vmax / n
-            err = v_sp - vel[:2]
+                f = vmax / n
+                vx_sp, vy_sp = vx_sp * f, vy_sp * f
+            ex, ey = vx_sp - float(vel[0]), vy_sp - float(vel[1])
             # No D term: on a noise-free estimate PX4's small MPC_XY_VEL_D_ACC changes nothing
             # a test can see, and differentiating setpoint steps would only kick the tilt.
-            acc = (float(P["MPC_XY_VEL_P_ACC"]) * err + float(P["MPC_XY_VEL_I_ACC"]) * self._vel_int
-                   + acc_ff)
+            kpa, kia = float(P["MPC_XY_VEL_P_ACC"]), float(P["MPC_XY_VEL_I_ACC"])
+            ix, iy = float(self._vel_int[0]), float(self._vel_int[1])
+            accx = kpa * ex + kia * ix + ffx
+            accy = kpa * ey + kia * iy + ffy
             amax = min(float(P["MPC_ACC_HOR"]),
                        G * math.tan(math.radians(float(P["MPC_TILTMAX_AIR"]))))
-            n = float(np.hypot(*acc))
+            n = float(np.hypot(accx, accy))
             if n > amax:
-                acc *= amax / n  # saturated: stop integrating (anti-windup)
+                f = amax / n
+                accx, accy = accx * f, accy * f  # saturated: stop integrating (anti-windup)
             else:
-                self._vel_int += err * dt
+                self._vel_int[0] = ix + ex * dt
+                self._vel_int[1] = iy + ey * dt
+            acc = np.array([accx, accy])
         else:
-            acc = acc_ff
+            acc = np.array([ffx, ffy])
             self._vel_int[:] = 0.0
         # --- vertical ---
         vz: float | None = None
@@ -141,7 +154,8 @@ class PositionController:
         else:
             vz = 0.0
         if vz is not None:
-            vz = float(np.clip(vz, -float(P["MPC_Z_VEL_MAX_UP"]), float(P["MPC_Z_VEL_MAX_DN"])))
+            lo, hi = -float(P["MPC_Z_VEL_MAX_UP"]), float(P["MPC_Z_VEL_MAX_DN"])
+            vz = float(lo if vz < lo else hi if vz > hi else vz)  # np.clip of a scalar
         # --- yaw ---
         if not math.isnan(sp.yaw):
             self._yaw_sp = sp.yaw
@@ -150,4 +164,4 @@ class PositionController:
             self._yaw_sp = base + sp.yaw_rate * dt
         elif self._yaw_sp is None:
             self._yaw_sp = yaw
-        return ControlOutput(np.asarray(acc, float), vz, az, self._yaw_sp)
+        return ControlOutput(acc, vz, az, self._yaw_sp)
