@@ -9,7 +9,7 @@ there too.
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -18,6 +18,7 @@ from emulators.pixhawk.stub import PixhawkStub
 from emulators.scip.device import ScanHook, ScipDevice
 from emulators.scip.models import ScannerModel
 from emulators.scip.room import RangeSource
+from emulators.transports import attach, parse_link
 
 # Wall seconds the lockstep start waits for a navigator to open the vertical scanner.
 VERTICAL_GRACE_S = 3.0
@@ -33,12 +34,20 @@ class ScannerSpec:
 
 
 def scanner_pair(loop: EventLoop, clock: SimClock, link_dir: Path, h: ScannerSpec, v: ScannerSpec,
-                 instant: bool) -> tuple[ScipDevice, ScipDevice]:
-    """The horizontal and vertical scanners at `link_dir`'s stable paths, on `loop`."""
+                 instant: bool, links: Mapping[str, str | None] | None = None,
+                 ) -> tuple[ScipDevice, ScipDevice]:
+    """The horizontal and vertical scanners at `link_dir`'s stable paths, on `loop`; a scanner
+    named in `links` is served on that transport instead (emulators/transports)."""
     devs = {}
     for name, spec in (("lidar_h", h), ("lidar_v", v)):
-        devs[name] = ScipDevice(spec.model, clock, link=link_dir / LINK_FILES[name], source=spec.source,
+        link = (links or {}).get(name)
+        where = parse_link(link) if link is not None else None
+        on_pty = where is None or where.kind == "pty"
+        path = Path(where.target) if where is not None and on_pty and where.target else link_dir / LINK_FILES[name]
+        devs[name] = ScipDevice(spec.model, clock, link=path if on_pty else None, source=spec.source,
                                 seed=spec.seed, on_scan_written=spec.on_scan_written, instant=instant)
+        if not on_pty:
+            attach(devs[name], str(link))
     loop.add(devs["lidar_v"])
     loop.add(devs["lidar_h"])
     return devs["lidar_h"], devs["lidar_v"]

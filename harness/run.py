@@ -52,6 +52,14 @@ class RunOptions:
     faketime: bool = False
     # Benchmarks only: called with the rig once it is built (to attach wall-clock probes).
     probe: Callable[[Rig], None] | None = None
+    # Attach (`hil run --attach`): the navigator is started elsewhere (an onboard computer on
+    # real links). The devices are served on `links` (lidar_h, lidar_v, mavlink: transport
+    # strings over the scenario's `[devices.*] link`), `on_attach` is called with where they
+    # are once they are up, and a navigator must open one within `attach_timeout_s`.
+    attach: bool = False
+    links: dict[str, str | None] = field(default_factory=dict)
+    attach_timeout_s: float = 20.0
+    on_attach: Callable[[dict], None] | None = None
 
 
 @dataclass
@@ -100,9 +108,41 @@ def faketime_argv(mode: str, speed: float) -> list[str]:
     return [exe, "-f", f"+0 x{speed if mode == 'accelerated' else 1.0:g}"]
 
 
+ATTACH_REALTIME = ("--attach runs in realtime only: lockstep holds simulated time until the "
+                   "navigator answers and accelerated runs it faster than the wall, and a "
+                   "navigator on another machine, timed by its own clock over real links, can be "
+                   "held to neither (leave --mode out, or give --mode realtime)")
+
+
+def attach_links(sc: Scenario, opts: RunOptions) -> dict[str, str | None]:
+    """The transports of an attached run: the command line's over the scenario's."""
+    d = sc.devices
+    scenario = {"lidar_h": d.lidar_h.link, "lidar_v": d.lidar_v.link, "mavlink": d.mavlink}
+    return {k: opts.links.get(k) or v for k, v in scenario.items()}
+
+
+def _navigator_end(url: str) -> str | None:
+    """What a navigator on this machine would open to reach a link served as `url`."""
+    scheme, _, rest = url.partition(":")
+    return {"tcp": url, "udpin": f"udpout:{rest}", "udp": f"udpout:{rest}",
+            "udpout": f"udp:{rest}"}.get(scheme)
+
+
+def where(rig: Rig) -> dict:
+    """One JSON-able line: each device's link as served, and the navigator's end of it."""
+    out = {}
+    for name, port in (("lidar_h", rig.lidar_h.port), ("lidar_v", rig.lidar_v.port)):
+        out[name] = {"url": port.path, "navigator": _navigator_end(port.path) or port.path}
+    link = rig.stub.links[0].link
+    out["mavlink"] = {"url": link.url, "navigator": _navigator_end(link.url) or link.url}
+    return out
+
+
 def run_scenario(sc: Scenario, opts: RunOptions) -> RunResult:
     seed = sc.seed if opts.seed is None else opts.seed
-    mode = opts.mode or sc.timing.mode
+    mode = opts.mode or ("realtime" if opts.attach else sc.timing.mode)
+    if opts.attach and mode != "realtime":
+        raise UsageError(f"--mode {mode}: {ATTACH_REALTIME}")
     speed = opts.speed or sc.timing.speed
     stall_timeout = opts.stall_timeout_s or sc.timing.stall_timeout_s
     quiet = opts.quiet or os.environ.get("CI") == "true"
@@ -127,7 +167,8 @@ def run_scenario(sc: Scenario, opts: RunOptions) -> RunResult:
     extra_lines: list[Line] = []
     try:
         rig = Rig(sc, seed=seed, mode=mode, speed=speed, link_dir=session.link_dir,
-                  recorder=recorder, stall_timeout_s=stall_timeout, gcs=opts.gcs)
+                  recorder=recorder, stall_timeout_s=stall_timeout, gcs=opts.gcs,
+                  links=attach_links(sc, opts) if opts.attach else None)
         if opts.probe is not None:
             opts.probe(rig)
         mission_file = workdir / "mission.toml"
@@ -137,7 +178,13 @@ def run_scenario(sc: Scenario, opts: RunOptions) -> RunResult:
         template = opts.nav or sc.navigator.command or default_nav(sc.estimate_only)
         recorder.add_metadata("navigator", {"template": template, "alpha": values["alpha"],
                                             "rate": values["rate"], "mission": mission_file.read_text()})
-        nav = session.start(template, values, wrapper)
+        if opts.attach:
+            nav = session.attach(values, opts.attach_timeout_s)
+            if opts.on_attach is not None:
+                opts.on_attach(where(rig))
+            rig.loop.resync_wall()  # the flight's time starts now, not while devices came up
+        else:
+            nav = session.start(template, values, wrapper)
         recorder.log(0.0, "harness", f"navigator: {nav.command_line}")
         end = session.drive(rig, quiet)
         if not quiet and mode != "lockstep":

@@ -34,6 +34,7 @@ rpy_deg = [0.0, 0.0, 0.0]
 [devices.lidar_h]
 model = "UTM-30LX"        # horizontal default; the vertical default is URG-04LX
 skip = 3                  # MD skip count: 40 Hz / (skip + 1) = 10 Hz
+link = "tcp:127.0.0.1:10940"  # where it is served (default: a pty); also [devices.mavlink] link
 
 [timing]
 mode = "lockstep"         # realtime | accelerated | lockstep
@@ -64,6 +65,8 @@ from functools import cached_property
 from pathlib import Path
 from typing import Any
 
+from emulators.scip.models import MODELS
+from emulators.transports import TransportError, parse_link
 from harness.criteria import TABLE as CRITERIA_TABLE
 from harness.criteria import Criteria
 from harness.frames import MOUNT_H, MOUNT_V, MapFrame, Mount
@@ -74,7 +77,7 @@ from harness.world.tomlread import Table, load_toml
 
 TIMING_MODES = ("realtime", "accelerated", "lockstep")
 TRANSLATION_MODES = ("points", "lines", "both")
-SCAN_RATE_HZ = {"UTM-30LX": 40.0, "URG-04LX": 10.0, "URG-04LX-UG01": 10.0}
+SCAN_RATE_HZ = {name: m.scan_rpm / 60.0 for name, m in MODELS.items()}
 
 
 class ScenarioError(ValueError):
@@ -133,10 +136,11 @@ class Airframe:
 
 @dataclass(frozen=True)
 class Device:
-    """One scanner: its model and the MD skip count."""
+    """One scanner: its model, the MD skip count, where it is served (None: a pty)."""
 
     model: str
     skip: int = 0
+    link: str | None = None
 
     @property
     def rate_hz(self) -> float:
@@ -150,6 +154,7 @@ class Devices:
 
     lidar_h: Device = Device("UTM-30LX")
     lidar_v: Device = Device("URG-04LX")
+    mavlink: str | None = None  # the stub's companion link (emulators/pixhawk/links.py forms)
 
 
 @dataclass(frozen=True)
@@ -322,12 +327,20 @@ def _device(t: Table, default: str) -> Device:
     skip = t.get("skip", int, 0, "an integer 0-9")
     if not 0 <= skip <= 9:
         raise t.fail("skip", f"found {skip}, expected an integer 0-9 (SCIP MD skip count)")
+    link = t.string("link") if t.has("link") else None  # docs/WIRING.md 1
+    try:
+        parse_link(link or "pty:")  # its form; whether it opens is for the run
+    except TransportError as e:
+        raise t.fail("link", str(e)) from None
     t.done()
-    return Device(model, skip)
+    return Device(model, skip, link)
 
 
 def _devices(t: Table) -> Devices:
-    d = Devices(_device(t.table("lidar_h"), "UTM-30LX"), _device(t.table("lidar_v"), "URG-04LX"))
+    m = t.table("mavlink")
+    d = Devices(_device(t.table("lidar_h"), "UTM-30LX"), _device(t.table("lidar_v"), "URG-04LX"),
+                m.string("link") if m.has("link") else None)
+    m.done()
     t.done()
     return d
 

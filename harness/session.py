@@ -25,6 +25,8 @@ from harness.process import NavProcess, expand
 
 # Sim seconds the navigator gets after landing and disarming to exit on its own.
 EXIT_GRACE_S = 5.0
+# Sim seconds an attached navigator's last messages get after landing and disarming.
+ATTACHED_SETTLE_S = 1.0
 # Consecutive lockstep stalls after which the navigator counts as not answering.
 MAX_CONSECUTIVE_STALLS = 3
 # Wall seconds a navigator gets to open its devices.
@@ -91,6 +93,8 @@ END_OF_LOG = End(EndKind.END_OF_LOG, "end of log")
 ESTIMATE_ONLY_DONE = End(EndKind.ESTIMATE_ONLY_DONE,
                          "mission complete (estimate only: the harness flew, the navigator localized)")
 DID_NOT_EXIT = End(EndKind.DID_NOT_EXIT, "mission complete, navigator did not exit")
+ATTACHED_DONE = End(EndKind.MISSION_COMPLETE,
+                    "mission complete (attached navigator: its exit is not seen)")
 
 
 class Bench(Protocol):
@@ -119,6 +123,26 @@ class Bench(Protocol):
     def close(self) -> None: ...
 
 
+class ExternalNavigator:
+    """A navigator the harness did not start (`hil run --attach`: it runs on the onboard
+    computer, on the other end of real links): no process, no group, no exit to see."""
+
+    command_line = "(attached: started outside the harness)"
+    pid = None
+
+    def __init__(self, workdir: Path) -> None:
+        self.stderr_path = workdir / "nav.stderr"  # never written: its output is elsewhere
+
+    def poll(self) -> int | None:
+        return None
+
+    def stop(self, grace_s: float = 0.0) -> int | None:
+        return None
+
+    def stderr_tail(self, lines: int = 15) -> str:
+        return ""
+
+
 class Session:
     """The link directory, the navigator's process and its end, for one run."""
 
@@ -126,8 +150,22 @@ class Session:
         self.workdir = workdir
         self.link_dir = Path(tempfile.mkdtemp(prefix=link_prefix))
         self.values: dict[str, str] = {}
-        self.nav: NavProcess | None = None
+        self.nav: NavProcess | ExternalNavigator | None = None
+        self.open_timeout_s = OPEN_TIMEOUT_S
         self._closed = False
+
+    @property
+    def external(self) -> bool:
+        return isinstance(self.nav, ExternalNavigator)
+
+    def attach(self, values: Mapping[str, str], open_timeout_s: float = OPEN_TIMEOUT_S,
+               ) -> ExternalNavigator:
+        """Drive a navigator started elsewhere: it must open a device within `open_timeout_s`
+        of wall time; the run ends when the mission does (its exit cannot be seen)."""
+        self.values = {**values, "workdir": str(self.workdir)}
+        self.open_timeout_s = open_timeout_s
+        self.nav = ExternalNavigator(self.workdir)
+        return self.nav
 
     @staticmethod
     def environment(values: Mapping[str, str]) -> dict[str, str]:
@@ -175,11 +213,13 @@ class Session:
             elif bench.answers() != answers_seen:
                 answers_seen = bench.answers()
                 consecutive_stalls = 0
-            if not bench.navigator_connected() and time.monotonic() - wall_start > OPEN_TIMEOUT_S:
+            if not bench.navigator_connected() and time.monotonic() - wall_start > self.open_timeout_s:
                 return End(EndKind.NEVER_OPENED,
-                           f"navigator never opened its devices within {OPEN_TIMEOUT_S:g} s")
+                           f"navigator never opened its devices within {self.open_timeout_s:g} s")
             if done_at is None and bench.mission_done():
                 done_at = now
+            if done_at is not None and self.external and now - done_at > ATTACHED_SETTLE_S:
+                return ATTACHED_DONE
             if done_at is not None and now - done_at > EXIT_GRACE_S:
                 return DID_NOT_EXIT
             if not quiet and loop.mode != "lockstep" and time.monotonic() - last_progress > 1.0:

@@ -1,6 +1,8 @@
 """`hil devices`: the emulated scanners and the autopilot stub alone, in real time, at stable
 paths, so a person can point a real driver, MAVSDK or QGroundControl at them. The vehicle holds
-its pose until something flies it (the stub's position source is the truth here)."""
+its pose until something flies it (the stub's position source is the truth here). `--link-h`,
+`--link-v` and `--mavlink` serve a device on another transport (tcp:HOST:PORT,
+serial:DEVICE[:BAUD], udpin:/udpout:/tcp: for the stub; docs/WIRING.md)."""
 
 from __future__ import annotations
 
@@ -25,11 +27,16 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     d.add_argument("--pose", help="X,Y,YAW_DEG in the world (default: the scenario's start)")
     d.add_argument("--link-dir", default="/tmp/hil", help="where the stable device links go")
     d.add_argument("--gcs", default="udpout:127.0.0.1:14550", help="ground-station link")
+    d.add_argument("--link-h", help="the horizontal scanner's transport, e.g. tcp:127.0.0.1:10940")
+    d.add_argument("--link-v", help="the vertical scanner's transport, e.g. serial:/dev/ttyUSB0:115200")
+    d.add_argument("--mavlink", help="the stub's companion link, e.g. udpin:127.0.0.1:14540")
     d.set_defaults(fn=main)
 
 
 def main(args: argparse.Namespace) -> int:
-    return serve_devices(world=args.world, pose=args.pose, links=args.link_dir, gcs=args.gcs)
+    transports = {"lidar_h": args.link_h, "lidar_v": args.link_v, "mavlink": args.mavlink}
+    return serve_devices(world=args.world, pose=args.pose, links=args.link_dir, gcs=args.gcs,
+                         transports={k: v for k, v in transports.items() if v})
 
 
 def _pose(text: str) -> Start:
@@ -40,7 +47,8 @@ def _pose(text: str) -> Start:
     return Start(x, y, yaw)
 
 
-def serve_devices(world: str | None, pose: str | None, links: str, gcs: str | None) -> int:
+def serve_devices(world: str | None, pose: str | None, links: str, gcs: str | None,
+                  transports: dict[str, str | None] | None = None) -> int:
     sc = find_scenario("office_loop")
     if world:
         p = Path(world)
@@ -61,14 +69,14 @@ def serve_devices(world: str | None, pose: str | None, links: str, gcs: str | No
     with tempfile.TemporaryDirectory(prefix="hil-devices-") as tmp:
         rec = Recorder(Path(tmp) / "devices.mcap")
         rig = Rig(sc, seed=sc.seed, mode="realtime", speed=1.0, link_dir=Path(links), recorder=rec,
-                  stall_timeout_s=5.0, gcs=gcs, position_source="truth")
+                  stall_timeout_s=5.0, gcs=gcs, position_source="truth", links=transports)
         try:
             print(json.dumps({
                 "world": str(sc.world_path),
                 "pose": [sc.start.x, sc.start.y, sc.start.yaw_deg],
                 "lidar_h": {"model": sc.devices.lidar_h.model, "path": rig.lidar_h_path},
                 "lidar_v": {"model": sc.devices.lidar_v.model, "path": rig.lidar_v_path},
-                "mavlink": {"companion": f"serial:{rig.mavlink_path}:921600", **rig.stub.describe()},
+                "mavlink": {"companion": rig.link_values()["mavlink"], **rig.stub.describe()},
                 "alpha_deg": sc.navigator.alpha_deg,
             }), flush=True)
             rig.loop.run(stop=lambda: stop)

@@ -1,0 +1,163 @@
+"""`hil run --attach` (harness/run.py's attach option): the harness serves the devices on real
+transports and waits; orthonav is started by the test itself, outside the harness, on TCP
+scanners and a UDP or TCP autopilot link, and flies the short hop scenario in realtime. The
+scan-to-setpoint latency (wall time from a horizontal scan written to the next setpoint taken
+in) is printed next to the same flight over ptys with the navigator started by the harness."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from harness.fixtures import ORTHONAV, find_scenario
+from harness.run import RunOptions, run_scenario
+
+ROOT = Path(__file__).resolve().parents[2]
+HOP = ROOT / "tests" / "e2e" / "data" / "hop.toml"
+
+pytestmark = [pytest.mark.e2e, pytest.mark.skipif(not ORTHONAV.exists(), reason="orthonav not built")]
+
+
+class Latency:
+    """Wall times of horizontal scans written and setpoints taken in (as tools/bench.py)."""
+
+    def __init__(self) -> None:
+        self.scans: list[float] = []
+        self.setpoints: list[float] = []
+
+    def attach(self, rig) -> None:
+        on_scan, on_msg = rig.lidar_h.on_scan_written, rig.stub.on_companion_message
+
+        def scan(dev, now):
+            self.scans.append(time.monotonic())
+            on_scan(dev, now)
+
+        def msg(m, now):
+            if m.get_type() == "SET_POSITION_TARGET_LOCAL_NED":
+                self.setpoints.append(time.monotonic())
+            on_msg(m, now)
+
+        rig.lidar_h.on_scan_written = scan
+        rig.stub.on_companion_message = msg
+
+    def ms(self) -> tuple[float, float, int]:
+        sp = np.asarray(self.setpoints)
+        lat = []
+        for t in self.scans:
+            i = np.searchsorted(sp, t)
+            if i < len(sp) and sp[i] - t < 0.1:  # answers to scans, not gaps before takeoff
+                lat.append((sp[i] - t) * 1000)
+        return float(np.median(lat)), float(np.percentile(lat, 99)), len(lat)
+
+
+def _orthonav(sc, out: Path, where: dict) -> subprocess.Popen:
+    argv = [str(ORTHONAV), "--lidar-h", where["lidar_h"]["navigator"],
+            "--lidar-v", where["lidar_v"]["navigator"], "--mavlink", where["mavlink"]["navigator"],
+            "--mission", str(out / "nav" / "mission.toml"), "--alpha", f"{sc.navigator.alpha_deg:g}",
+            "--rate", f"{sc.devices.lidar_h.rate_hz:g}",
+            "--trajectory-out", str(out / "attached.tum")]
+    log = open(out / "attached.stderr", "wb")  # noqa: SIM115 (closed with the process)
+    p = subprocess.Popen(argv, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=log)
+    log.close()
+    return p
+
+
+def _stop(p: subprocess.Popen | None) -> None:
+    if p is None:
+        return
+    if p.poll() is None:
+        p.terminate()
+        try:
+            p.wait(5)
+        except subprocess.TimeoutExpired:
+            p.kill()
+            p.wait()
+
+
+LINKS = {
+    "tcp+udp": {"lidar_h": "tcp:127.0.0.1:0", "lidar_v": "tcp:127.0.0.1:0",
+                "mavlink": "udpin:127.0.0.1:0"},
+    "tcp+tcp": {"lidar_h": "tcp:127.0.0.1:0", "lidar_v": "tcp:127.0.0.1:0",
+                "mavlink": "tcp:127.0.0.1:0"},
+}
+
+
+@pytest.mark.parametrize("kind", sorted(LINKS))
+def test_attached_orthonav_flies_hop(tmp_path, kind):
+    sc = find_scenario(HOP)
+    probe = Latency()
+    nav: list[subprocess.Popen] = []
+    seen: list[dict] = []
+
+    def on_attach(where: dict) -> None:
+        seen.append(json.loads(json.dumps(where)))  # what `hil run --attach` prints
+        nav.append(_orthonav(sc, tmp_path, where))
+
+    opts = RunOptions(mode="realtime", out=tmp_path, quiet=True, golden=False, attach=True,
+                      links=LINKS[kind], attach_timeout_s=20.0, on_attach=on_attach,
+                      probe=probe.attach)
+    try:
+        result = run_scenario(sc, opts)
+    finally:
+        _stop(nav[0] if nav else None)
+    assert seen and seen[0]["lidar_h"]["url"].startswith("tcp:127.0.0.1:")
+    p50, p99, n = probe.ms()
+    print(f"\n{kind}: scan-to-setpoint p50 {p50:.2f} ms, p99 {p99:.2f} ms over {n} scans; "
+          f"{result.end_reason}")
+    assert result.passed, result.summary() + (tmp_path / "attached.stderr").read_text()[-2000:]
+    assert n > 100
+
+
+def test_pty_baseline_latency(tmp_path):
+    # The same flight with the harness starting orthonav on ptys: the figure to compare with.
+    sc = find_scenario(HOP)
+    probe = Latency()
+    result = run_scenario(sc, RunOptions(mode="realtime", out=tmp_path, quiet=True, golden=False,
+                                         probe=probe.attach))
+    p50, p99, n = probe.ms()
+    print(f"\npty: scan-to-setpoint p50 {p50:.2f} ms, p99 {p99:.2f} ms over {n} scans")
+    assert result.passed, result.summary()
+
+
+def test_attach_refuses_lockstep_and_accelerated(tmp_path):
+    for mode in ("lockstep", "accelerated"):
+        r = subprocess.run([sys.executable, "-m", "harness.cli", "run", str(HOP), "--attach",
+                            "--mode", mode, "--out", str(tmp_path / mode)],
+                           cwd=ROOT, capture_output=True, text=True, timeout=60)
+        assert r.returncode == 2, r.stderr
+        assert "realtime only" in r.stderr and "lockstep holds simulated time" in r.stderr
+
+
+def test_attach_without_a_navigator_ends_never_opened(tmp_path):
+    sc = dataclasses.replace(find_scenario(HOP))
+    lines: list[dict] = []
+    result = run_scenario(sc, RunOptions(out=tmp_path, quiet=True, golden=False, attach=True,
+                                         links={"lidar_h": "tcp:127.0.0.1:0"},
+                                         attach_timeout_s=1.0, on_attach=lines.append))
+    assert lines[0]["lidar_h"]["url"].startswith("tcp:")
+    assert lines[0]["lidar_v"]["url"].startswith("/")  # the scenario's default: a pty
+    assert not result.passed and "never opened" in result.end_reason
+
+
+def test_scenario_names_transports(tmp_path):
+    from harness.scenario import ScenarioError, load_scenario
+
+    (tmp_path / "room.toml").write_text((HOP.parent / "room.toml").read_text())
+    base = HOP.read_text()
+    good = tmp_path / "good.toml"
+    good.write_text(base + '\n[devices.lidar_h]\nlink = "tcp:127.0.0.1:10940"\n'
+                    '[devices.mavlink]\nlink = "udpin:127.0.0.1:14540"\n')
+    d = load_scenario(good).devices
+    assert (d.lidar_h.link, d.lidar_v.link, d.mavlink) == ("tcp:127.0.0.1:10940", None,
+                                                           "udpin:127.0.0.1:14540")
+    bad = tmp_path / "bad.toml"
+    bad.write_text(base + '\n[devices.lidar_v]\nlink = "tcp:host:port"\n')
+    with pytest.raises(ScenarioError, match="link"):
+        load_scenario(bad)
