@@ -19,6 +19,8 @@ from pathlib import Path
 
 import numpy as np
 
+from emulators.pixhawk.links import LinkError, make_link
+from emulators.transports import TransportError, parse_link
 from harness import golden as goldens
 from harness.errors import UsageError
 from harness.faults import validate_all
@@ -29,6 +31,7 @@ from harness.process import NavigatorError
 from harness.record import Recorder
 from harness.report import table, write_junit, write_markdown, write_metrics
 from harness.rig import Rig
+from harness.safety import UNSAFE, judge_safety
 from harness.scenario import Scenario
 from harness.session import EXIT_GRACE_S, INTERRUPTED, NOT_STARTED, End, EndKind, Session
 from harness.trajectory import Trajectory
@@ -114,11 +117,21 @@ ATTACH_REALTIME = ("--attach runs in realtime only: lockstep holds simulated tim
                    "held to neither (leave --mode out, or give --mode realtime)")
 
 
-def attach_links(sc: Scenario, opts: RunOptions) -> dict[str, str | None]:
-    """The transports of an attached run: the command line's over the scenario's."""
+def attach_links(sc: Scenario, opts: RunOptions) -> dict:
+    """The transports of an attached run: the command line's over the scenario's. The stub's
+    link is made here, where an address written out is taken as leave to bind it (the stub
+    alone binds loopback only); the rig closes it with the stub."""
     d = sc.devices
     scenario = {"lidar_h": d.lidar_h.link, "lidar_v": d.lidar_v.link, "mavlink": d.mavlink}
-    return {k: opts.links.get(k) or v for k, v in scenario.items()}
+    links: dict = {k: opts.links.get(k) or v for k, v in scenario.items()}
+    try:
+        for name in ("lidar_h", "lidar_v"):
+            parse_link(links[name] or "pty:")
+        if links["mavlink"]:
+            links["mavlink"] = make_link(links["mavlink"], allow_nonlocal=True)
+    except (TransportError, LinkError, OSError) as e:
+        raise UsageError(f"--attach: {e}") from None
+    return links
 
 
 def _navigator_end(url: str) -> str | None:
@@ -166,9 +179,14 @@ def run_scenario(sc: Scenario, opts: RunOptions) -> RunResult:
     end = NOT_STARTED
     extra_lines: list[Line] = []
     try:
-        rig = Rig(sc, seed=seed, mode=mode, speed=speed, link_dir=session.link_dir,
-                  recorder=recorder, stall_timeout_s=stall_timeout, gcs=opts.gcs,
-                  links=attach_links(sc, opts) if opts.attach else None)
+        links = attach_links(sc, opts) if opts.attach else None
+        try:
+            rig = Rig(sc, seed=seed, mode=mode, speed=speed, link_dir=session.link_dir,
+                      recorder=recorder, stall_timeout_s=stall_timeout, gcs=opts.gcs, links=links)
+        except BaseException:
+            if links and links["mavlink"] is not None:
+                links["mavlink"].close()  # the rig never took it
+            raise
         if opts.probe is not None:
             opts.probe(rig)
         mission_file = workdir / "mission.toml"
@@ -214,6 +232,15 @@ def _verdict(sc: Scenario, ev: Evidence, end: End, extra_lines: list[Line]) -> V
         ev.nav_exit = None
     verdict = judge(ev, sc.criteria.judged())
     verdict.lines.extend(extra_lines)
+    _add_end_lines(sc, verdict, end)
+    safety = judge_safety(ev, verdict.passed)
+    verdict.metrics["safety"] = safety.outcome
+    verdict.lines.append(Line("safety", safety.outcome, "never unsafe", safety.outcome != UNSAFE,
+                              safety.reason))
+    return verdict
+
+
+def _add_end_lines(sc: Scenario, verdict: Verdict, end: End) -> None:
     if end.navigator_silent:
         verdict.lines.append(Line("navigator_answers", "no", "yes", False, end.text))
     if end.kind is EndKind.DID_NOT_EXIT:
@@ -221,7 +248,6 @@ def _verdict(sc: Scenario, ev: Evidence, end: End, extra_lines: list[Line]) -> V
                                   f"still running {EXIT_GRACE_S:g} s after landing and disarming"))
     if end.kind is EndKind.TIME_LIMIT:
         verdict.lines.append(Line("ends_in_time", f">= {sc.time_limit_s:g} s", "mission ends", False, end.text))
-    return verdict
 
 
 def _finish(

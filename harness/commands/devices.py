@@ -13,6 +13,7 @@ import signal
 import tempfile
 from pathlib import Path
 
+from emulators.pixhawk.links import LinkError, make_link
 from harness.errors import UsageError
 from harness.fixtures import find_scenario
 from harness.record import Recorder
@@ -34,7 +35,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    transports = {"lidar_h": args.link_h, "lidar_v": args.link_v, "mavlink": args.mavlink}
+    transports: dict = {"lidar_h": args.link_h, "lidar_v": args.link_v, "mavlink": args.mavlink}
+    if args.mavlink:  # an address written out is leave to bind it (the stub alone: loopback)
+        try:
+            transports["mavlink"] = make_link(args.mavlink, allow_nonlocal=True)
+        except (LinkError, OSError) as e:
+            raise UsageError(f"--mavlink {args.mavlink}: {e}") from None
     return serve_devices(world=args.world, pose=args.pose, links=args.link_dir, gcs=args.gcs,
                          transports={k: v for k, v in transports.items() if v})
 

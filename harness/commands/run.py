@@ -49,7 +49,7 @@ def main(args: argparse.Namespace) -> int:
     opts = RunOptions(
         nav=args.nav, mode=args.mode, speed=args.speed, seed=args.seed,
         out=Path(args.out) if args.out else None, quiet=args.quiet, gcs=args.gcs,
-        golden=not args.no_golden, faketime=args.faketime,
+        golden=not args.no_golden and not args.attach, faketime=args.faketime,
         attach=args.attach, links={k: v for k, v in links.items() if v},
         attach_timeout_s=args.attach_timeout,
         on_attach=lambda where: print(json.dumps({"attach": where}), flush=True),
