@@ -8,9 +8,13 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import os
+import select
 import subprocess
 import sys
+import threading
 import time
+import tty
 from pathlib import Path
 
 import numpy as np
@@ -113,6 +117,64 @@ def test_attached_orthonav_flies_hop(tmp_path, kind):
           f"{result.end_reason}")
     assert result.passed, result.summary() + (tmp_path / "attached.stderr").read_text()[-2000:]
     assert n > 100
+
+
+class SerialPair:
+    """Two serial devices joined like two USB-serial adapters wired TX to RX: two pty pairs whose
+    masters a thread relays to each other; the slaves are the devices, opened by path."""
+
+    def __init__(self) -> None:
+        self.fds = [os.openpty() for _ in range(2)]
+        self.paths = [os.ttyname(s) for _, s in self.fds]
+        for m, s in self.fds:
+            tty.setraw(m)
+            tty.setraw(s)
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._relay, daemon=True)
+        self._thread.start()
+
+    def _relay(self) -> None:
+        a, b = self.fds[0][0], self.fds[1][0]
+        other = {a: b, b: a}
+        while not self._stop.is_set():
+            r, _, _ = select.select([a, b], [], [], 0.05)
+            for fd in r:
+                try:
+                    os.write(other[fd], os.read(fd, 65536))
+                except OSError:
+                    pass  # one side not open yet, or gone
+
+    def close(self) -> None:
+        self._stop.set()
+        self._thread.join(2)
+        for m, s in self.fds:
+            os.close(m)
+            os.close(s)
+
+
+def test_attached_orthonav_on_a_serial_autopilot_link(tmp_path):
+    # The stub on an existing serial device (pyserial, paced at 921600 bit/s), orthonav on the
+    # other end of the "cable", the scanners on TCP.
+    sc = find_scenario(HOP)
+    pair = SerialPair()
+    probe = Latency()
+    nav: list[subprocess.Popen] = []
+
+    def on_attach(where: dict) -> None:
+        where["mavlink"]["navigator"] = f"serial:{pair.paths[1]}:921600"
+        nav.append(_orthonav(sc, tmp_path, where))
+
+    links = {**LINKS["tcp+udp"], "mavlink": f"serial:{pair.paths[0]}:921600"}
+    opts = RunOptions(mode="realtime", out=tmp_path, quiet=True, golden=False, attach=True,
+                      links=links, on_attach=on_attach, probe=probe.attach)
+    try:
+        result = run_scenario(sc, opts)
+    finally:
+        _stop(nav[0] if nav else None)
+        pair.close()
+    p50, p99, n = probe.ms()
+    print(f"\ntcp+serial(921600): scan-to-setpoint p50 {p50:.2f} ms, p99 {p99:.2f} ms over {n} scans")
+    assert result.passed, result.summary() + (tmp_path / "attached.stderr").read_text()[-2000:]
 
 
 def test_pty_baseline_latency(tmp_path):
