@@ -35,7 +35,7 @@ def _param(text: str) -> tuple[str, float]:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m emulators.pixhawk", description=__doc__)
     ap.add_argument("--companion-link", default=None,
-                    help="stable symlink for the companion pty (or serial:PATH, udpin:HOST:PORT)")
+                    help="stable symlink for the companion pty (or serial:PATH, udpin:HOST:PORT, tcp:HOST:PORT)")
     ap.add_argument("--gcs", default="udpout:127.0.0.1:14550",
                     help="ground-station link (udpout:HOST:PORT PX4-SITL style, or udpin:...)")
     ap.add_argument("--no-gcs", action="store_true", help="serve no ground-station link")
@@ -48,7 +48,7 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
 
     companion = args.companion_link
-    if companion is not None and not companion.startswith(("serial:", "udp", "pty:", "/", ".")):
+    if companion is not None and not companion.startswith(("serial:", "udp", "tcp:", "pty:", "/", ".")):
         companion = "./" + companion
     try:
         stub = PixhawkStub(Vehicle(args.start, seed=args.seed), companion=companion,
