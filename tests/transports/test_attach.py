@@ -223,3 +223,17 @@ def test_scenario_names_transports(tmp_path):
     bad.write_text(base + '\n[devices.lidar_v]\nlink = "tcp:host:port"\n')
     with pytest.raises(ScenarioError, match="link"):
         load_scenario(bad)
+
+
+def test_cli_prints_where_and_gives_up_without_a_navigator(tmp_path):
+    r = subprocess.run([sys.executable, "-m", "harness.cli", "run", str(HOP), "--attach",
+                        "--link-h", "tcp:127.0.0.1:0", "--mavlink", "udpin:127.0.0.1:0",
+                        "--attach-timeout", "1", "--quiet", "--out", str(tmp_path / "out")],
+                       cwd=ROOT, capture_output=True, text=True, timeout=120)
+    first = json.loads(r.stdout.splitlines()[0])
+    assert first["attach"]["lidar_h"]["url"].startswith("tcp:127.0.0.1:")
+    assert first["attach"]["mavlink"]["navigator"].startswith("udpout:127.0.0.1:")
+    assert r.returncode == 1 and "never opened" in r.stdout
+    r = subprocess.run([sys.executable, "-m", "harness.cli", "run", str(HOP), "--link-h", "tcp:x"],
+                       cwd=ROOT, capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2 and "--attach" in r.stderr
