@@ -9,11 +9,11 @@ import argparse
 import signal
 import sys
 
-from harness.commands import devices, golden, preflight, replay, replay_log, report, run
+from harness.commands import devices, golden, preflight, replay, replay_log, report, run, sweep
 from harness.errors import EXIT_FAIL, EXIT_INTERRUPTED, EXIT_USAGE, UsageError
 
 # In the order `hil --help` lists them.
-COMMANDS = (run, preflight, devices, replay, replay_log, report, golden)
+COMMANDS = (run, preflight, sweep, devices, replay, replay_log, report, golden)
 
 
 def parser() -> argparse.ArgumentParser:

@@ -11,7 +11,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from harness.fixtures import REPO, find_scenario
-from harness.run import RunOptions, RunResult, run_scenario
+from harness.pool import Flight, fly_all
+from harness.run import RunOptions
 from harness.scenario import ScenarioError
 
 DEFAULT_BATTERY = REPO / "fixtures" / "preflight.toml"
@@ -22,7 +23,7 @@ RUN_KEYS = ("scenario", "seed", "mode")
 class BatteryRun:
     scenario: str
     seed: int
-    result: RunResult
+    result: Flight
 
 
 def load_battery(path: Path) -> list[dict]:
@@ -42,15 +43,18 @@ def load_battery(path: Path) -> list[dict]:
     return runs
 
 
-def run_battery(nav: str | None, battery: Path | None, out: Path | None) -> list[BatteryRun]:
+def run_battery(nav: str | None, battery: Path | None, out: Path | None,
+                workers: int = 1) -> list[BatteryRun]:
+    """Every run of the battery, `workers` at a time, in the battery's order."""
     path = battery or DEFAULT_BATTERY
     runs = load_battery(path)
     scenarios = [find_scenario(r["scenario"]) for r in runs]  # all validated before any flies
     out = out or REPO / "runs" / "preflight"
-    done = []
+    jobs = []
     for r, sc in zip(runs, scenarios, strict=True):
         seed = r.get("seed", sc.seed)
-        res = run_scenario(sc, RunOptions(nav=nav, seed=r.get("seed"), mode=r.get("mode"),
-                                          out=out / f"{sc.name}-{seed}", quiet=True))
-        done.append(BatteryRun(sc.name, seed, res))
-    return done
+        jobs.append((sc, RunOptions(nav=nav, seed=r.get("seed"), mode=r.get("mode"),
+                                    out=out / f"{sc.name}-{seed}", quiet=True)))
+    flights = fly_all(jobs, workers)
+    return [BatteryRun(sc.name, r.get("seed", sc.seed), f)
+            for r, sc, f in zip(runs, scenarios, flights, strict=True)]

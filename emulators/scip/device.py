@@ -200,7 +200,7 @@ class ScipDevice:
             return
         lines = self._scan_lines(s.kind, t0, s.start, s.end, s.cluster)
         clean = codec.frame(s.echo_with_remaining(), b"99", lines)
-        msg = self.faults.filter_scan(clean)
+        msg = self.faults.filter_scan(clean, now)
         # Whether the client got the scan as measured: a corrupted or torn one is not a scan a
         # correct client answers (the harness's lockstep hold needs to know).
         self.last_scan_intact = msg == clean

@@ -44,6 +44,7 @@ class Faults:
         self.corrupt_chars = 1
         self.tear_pending = 0
         self.malform_pending: list[str] = []
+        self.drop_until = float("-inf")
 
     # --- scheduling --------------------------------------------------------------------------
 
@@ -67,6 +68,15 @@ class Faults:
     def drop_scans(self, n: int = 1, *, at: float | None = None) -> None:
         """The next `n` scan messages are lost (the remaining-scans count still runs down)."""
         self._schedule(at, "drop_scans", str(n), lambda t: self._add("drop_pending", n))
+
+    def drop_for(self, duration: float, *, at: float | None = None) -> None:
+        """Every scan message due in the next `duration` s is lost: a gap of that length in the
+        data, whatever the scan rate (the stream itself runs on, as `drop_scans` leaves it)."""
+
+        def fire(t: float) -> None:
+            self.drop_until = max(self.drop_until, t + duration)
+
+        self._schedule(at, "drop_for", f"{duration}", fire)
 
     def corrupt_next(self, n: int = 1, *, at: float | None = None, lines: int = 1,
                      chars: int = 1) -> None:
@@ -160,8 +170,11 @@ class Faults:
 
     # --- applied to each scan message ----------------------------------------------------------
 
-    def filter_scan(self, msg: bytes) -> bytes | None:
-        """The scan message as it goes out: None if dropped, else possibly corrupted or torn."""
+    def filter_scan(self, msg: bytes, now: float | None = None) -> bytes | None:
+        """The scan message as it goes out at `now`: None if dropped, else possibly corrupted or
+        torn."""
+        if now is not None and now < self.drop_until:
+            return None
         if self.drop_pending:
             self.drop_pending -= 1
             return None

@@ -108,9 +108,11 @@ def _scanner(p: dict[str, Any], t: FaultTargets) -> ScannerTarget:
 
 # --- scanner, byte level ---------------------------------------------------------------------
 
-@kind("drop_frames", "scanner", "the next `count` scans are lost", count=Key(int, 1))
+@kind("drop_frames", "scanner",
+      "every scan due in the next `duration_s` is lost: a gap in the data of that length, "
+      "whatever the scan rate", duration_s=Key(NUMBER, 0.3))
 def _drop_frames(p: dict[str, Any], t: FaultTargets, now: float) -> None:
-    _scanner(p, t).faults.drop_scans(p["count"])
+    _scanner(p, t).faults.drop_for(float(p["duration_s"]))
 
 
 @kind("bad_checksum", "scanner",
