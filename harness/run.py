@@ -33,7 +33,15 @@ from harness.report import table, write_junit, write_markdown, write_metrics
 from harness.rig import Rig
 from harness.safety import UNSAFE, judge_safety
 from harness.scenario import Scenario
-from harness.session import EXIT_GRACE_S, INTERRUPTED, NOT_STARTED, End, EndKind, Session
+from harness.session import (
+    EXIT_GRACE_S,
+    INTERRUPTED,
+    NOT_STARTED,
+    End,
+    EndKind,
+    Session,
+    signals_held,
+)
 from harness.trajectory import Trajectory
 from harness.versions import versions
 
@@ -213,12 +221,13 @@ def run_scenario(sc: Scenario, opts: RunOptions) -> RunResult:
         end = End(EndKind.START_FAILED, str(e))
         extra_lines.append(Line("navigator_start", "failed", "starts", False, str(e)))
     finally:
-        nav_exit = session.close(rig, interrupted=end.kind is EndKind.INTERRUPTED)
-        try:
-            result = _finish(sc, opts, rig, session, nav_exit, end, extra_lines, recorder, out,
-                             files, wall0)
-        finally:
-            recorder.finish()
+        with signals_held():
+            nav_exit = session.close(rig, interrupted=end.kind is EndKind.INTERRUPTED)
+            try:
+                result = _finish(sc, opts, rig, session, nav_exit, end, extra_lines, recorder, out,
+                                 files, wall0)
+            finally:
+                recorder.finish()
     result.link_dir = session.link_dir
     if end.kind is EndKind.INTERRUPTED:
         raise KeyboardInterrupt

@@ -10,12 +10,15 @@ closes the bench and removes the links.
 
 from __future__ import annotations
 
+import contextlib
 import enum
 import shutil
+import signal
 import sys
 import tempfile
+import threading
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Protocol
@@ -35,6 +38,20 @@ OPEN_TIMEOUT_S = 20.0
 # Ctrl-C (someone is waiting for the prompt).
 STOP_GRACE_S = 3.0
 INTERRUPTED_STOP_GRACE_S = 1.0
+
+
+@contextlib.contextmanager
+def signals_held() -> Iterator[None]:
+    """Ctrl-C and SIGTERM wait while a run's evidence is written and its recording finalized:
+    one that arrives meanwhile is delivered (as KeyboardInterrupt) once the files are whole."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)
 
 
 class EndKind(enum.Enum):
