@@ -120,12 +120,22 @@ class EventLoop:
         self.read_only_while_held = read_only_while_held and mode == "lockstep"
         # Called at the end of every iteration: deferred output goes out (`pty.OutputBatch`).
         self._flushes: list[Callable[[], None]] = []
+        self._batch: tuple[Device, Callable[[], bool]] | None = None
 
     def add(self, device: Device) -> None:
         self._devices.append(device)
 
     def remove(self, device: Device) -> None:
         self._devices.remove(device)
+
+    def batch_while_alone(self, device: Device, unobserved: Callable[[], bool]) -> None:
+        """Lockstep: run `device`'s events (the plant's fixed steps) one after another in one
+        iteration while it alone is due and `unobserved()` says nothing outside the loop would
+        act on the instants in between (whoever calls `run_once` checks its state only between
+        iterations). Each instant is dispatched exactly as an iteration of its own would be;
+        what is skipped between them is the readiness poll, which in lockstep without a hold
+        only depends on the wall clock. `run(until=...)` may then pass `until` by a batch."""
+        self._batch = (device, unobserved)
 
     def add_flush(self, flush: Callable[[], None]) -> None:
         """`flush()` runs at the end of every iteration, before the loop next waits."""
@@ -235,15 +245,32 @@ class EventLoop:
                 return
             self.stats.max_lag_s = max(self.stats.max_lag_s, (wall_sim - due) / self.speed)
         self.clock.now = max(self.clock.now, due)
+        self._dispatch()
+        if self._batch is not None and self.mode == "lockstep":
+            self._run_batch(*self._batch)
+
+    def _dispatch(self) -> None:
         self.stats.events += 1
         for d in list(self._devices):
             t = d.next_event_time()
             if t is not None and t <= self.clock.now:
                 d.advance(self.clock.now)
-                if self._hold is not None:
-                    # A device asked to hold (for example a scan was just written): the others'
-                    # events at this same instant still run, in order, before time stands still.
-                    pass
+                # A device may ask to hold here (for example a scan was just written): the
+                # others' events at this same instant still run, in order, before time stands
+                # still.
+
+    def _run_batch(self, device: Device, unobserved: Callable[[], bool]) -> None:
+        while self._hold is None and unobserved():
+            t = device.next_event_time()
+            if t is None:
+                return
+            for d in self._devices:
+                if d is not device:
+                    u = d.next_event_time()
+                    if u is not None and u <= t:
+                        return  # someone else is due: an iteration of its own
+            self.clock.now = max(self.clock.now, t)
+            self._dispatch()
 
     def run(self, until: float | None = None, stop: Callable[[], bool] | None = None) -> None:
         """Run until simulated time reaches `until`, or `stop()` is true."""

@@ -274,6 +274,8 @@ class ScannerView:
         self.max_range_m = max_range_m
         self._rot = mount.rotation()
         self._pos = np.asarray(mount.position, dtype=float)
+        # (angles, their directions in the body frame, the rotation they were made with)
+        self._beams: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
 
     @staticmethod
     def fixed(world: World, mount: Mount, pose: tuple[float, ...]) -> ScannerView:
@@ -287,8 +289,14 @@ class ScannerView:
         times = np.broadcast_to(np.asarray(times, dtype=float), angles.shape)
         pose = np.asarray(self.pose_at(times), dtype=float).reshape(-1, 6)
         rb = rpy_matrices(pose[:, 3], pose[:, 4], pose[:, 5])
-        beam_s = np.stack([np.cos(angles), np.sin(angles), np.zeros_like(angles)], axis=1)
-        beam_b = beam_s @ self._rot.T
+        cached = self._beams
+        if (cached is not None and cached[2] is self._rot and cached[0].shape == angles.shape
+                and np.array_equal(cached[0], angles)):
+            beam_b = cached[1]  # a scanner asks for the same angles every revolution
+        else:
+            beam_s = np.stack([np.cos(angles), np.sin(angles), np.zeros_like(angles)], axis=1)
+            beam_b = beam_s @ self._rot.T
+            self._beams = (angles.copy(), beam_b, self._rot)
         dirs = np.einsum("nij,nj->ni", rb, beam_b)
         origins = pose[:, :3] + rb @ self._pos
         return origins, dirs

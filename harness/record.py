@@ -72,6 +72,7 @@ class Recorder:
         self._finished = False
         self.messages = 0
         self._raw_seq = 0  # one sequence across all raw channels: replay needs their interleaving
+        self._raw_channels: dict[tuple[str, str], int] = {}
         for name, data in (metadata or {}).items():
             self._w.add_metadata(name, data)
 
@@ -114,9 +115,12 @@ class Recorder:
         """Bytes on a link, `direction` "rx" (into the device) or "tx" (out of the device)."""
         if self._finished:
             return
-        topic = f"/raw/{link}/{direction}"
-        ch = self._plain_channel(topic, RAW_ENCODING)
-        self._w.add_message(ch, log_time=ns(t), publish_time=ns(t), data=bytes(data), sequence=self._raw_seq)
+        ch = self._raw_channels.get((link, direction))
+        if ch is None:
+            ch = self._plain_channel(f"/raw/{link}/{direction}", RAW_ENCODING)
+            self._raw_channels[(link, direction)] = ch
+        stamp = ns(t)
+        self._w.add_message(ch, log_time=stamp, publish_time=stamp, data=bytes(data), sequence=self._raw_seq)
         self._raw_seq += 1
         self.messages += 1
 

@@ -138,6 +138,10 @@ class Rig:
             if isinstance(port, PtyPort):
                 port.batch = self._out_batch
         self.loop.add_flush(self._out_batch.flush)
+        # The plant's steps between other events run in one iteration while the session would
+        # see nothing to act on (see `_unobserved`).
+        self._mission_done_seen = False
+        self.loop.batch_while_alone(self.vehicle, self._unobserved)
         self.lidar_h_path = str(self.lidar_h.port.path)
         self.lidar_v_path = str(self.lidar_v.port.path)
         targets = FaultTargets(
@@ -292,6 +296,17 @@ class Rig:
         if self.pilot is not None and self.pilot.done:
             return ESTIMATE_ONLY_DONE
         return None
+
+    def _unobserved(self) -> bool:
+        """Whether the session, between two iterations, would do nothing now: the run has not
+        ended, the mission is not done (nor ever was: the exit grace counts from then) and the
+        devices need no hold. Only then may the loop run the plant's next step at once."""
+        if self._mission_done_seen:
+            return False
+        if self.mission_done():
+            self._mission_done_seen = True
+            return False
+        return self.ended(self.clock.now) is None and self._gate.ready()
 
     def navigator_connected(self) -> bool:
         return self._gate.navigator_connected()
