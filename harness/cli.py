@@ -6,9 +6,9 @@ Exit status: 0 when every criterion passes, 1 when any fails, 2 for usage or con
 from __future__ import annotations
 
 import argparse
-import signal
 import sys
 
+from harness import interrupt
 from harness.commands import devices, golden, preflight, replay, replay_log, report, run, sweep
 from harness.errors import EXIT_FAIL, EXIT_INTERRUPTED, EXIT_USAGE, UsageError
 
@@ -24,16 +24,11 @@ def parser() -> argparse.ArgumentParser:
     return p
 
 
-def _interrupt(signum: int, frame: object) -> None:
-    raise KeyboardInterrupt
-
-
 def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
     # Ctrl-C and SIGTERM both end a run through its cleanup (the recording finalized, the
     # navigator ended), even when started from a shell that ignores SIGINT in the background.
-    signal.signal(signal.SIGINT, _interrupt)
-    signal.signal(signal.SIGTERM, _interrupt)
+    interrupt.install()
     from harness.faults import FaultError
     from harness.process import NavigatorError
     from harness.scenario import ScenarioError

@@ -24,6 +24,7 @@ from pathlib import Path
 from typing import Protocol
 
 from emulators.loop import EventLoop
+from harness import interrupt
 from harness.process import NavProcess, expand
 
 # Sim seconds the navigator gets after landing and disarming to exit on its own.
@@ -203,13 +204,20 @@ class Session:
         or the bench or the mission ends."""
         assert self.nav is not None, "start the navigator first"
         nav, loop = self.nav, bench.loop
+        answers_seen = bench.answers()
+        with interrupt.driving():
+            return self._drive(bench, quiet, nav, loop, answers_seen)
+
+    def _drive(self, bench: Bench, quiet: bool, nav: NavProcess, loop: EventLoop,
+               answers_seen: int) -> End:
         done_at: float | None = None
         wall_start = time.monotonic()
         last_progress = 0.0
         consecutive_stalls = 0
         stalls_seen = 0
-        answers_seen = bench.answers()
         while True:
+            if interrupt.requested():
+                return INTERRUPTED
             bench.gate()
             loop.run_once()
             now = loop.clock.now

@@ -83,7 +83,12 @@ def fly(kind: str, scenario: Path, out: Path, silent: Path) -> tuple[str, Path]:
         time.sleep(0.02)  # the navigator has been started
     time.sleep(0.2 + 0.1 * (len(str(out)) % 7))  # somewhere in the flight
     p.send_signal(signal.SIGINT)
-    _, err = p.communicate(timeout=60)
+    try:
+        _, err = p.communicate(timeout=60)  # only a hang reaches this
+    except subprocess.TimeoutExpired:
+        p.kill()
+        p.communicate()
+        return "HUNG: still running 60 s after SIGINT", out / "run.mcap"
     return f"exit {p.returncode} ({'interrupted' if p.returncode == 130 else 'ended first'})", out / "run.mcap"
 
 
@@ -95,6 +100,15 @@ def main(argv: list[str]) -> int:
     tmp = Path(tempfile.mkdtemp(prefix="soak-"))
     os.environ["TMPDIR"] = str(tmp)
     tempfile.tempdir = str(tmp)
+    try:
+        return _soak(args, tmp)
+    finally:
+        import shutil
+
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
+def _soak(args: argparse.Namespace, tmp: Path) -> int:
     silent = tmp / "silent.py"
     silent.write_text(SILENT_NAV)
     # One run of each kind first, so what a first run loads once (imports, caches) is not
@@ -104,6 +118,7 @@ def main(argv: list[str]) -> int:
     gc.collect()
     before = {"rss_kib": rss_kib(), "fds": fds(), "children": len(children()), "dirs": len(hil_dirs(tmp))}
     unreadable, t0 = [], time.monotonic()
+    log: list[str] = []
     counts = dict.fromkeys(KINDS, 0)
     for i in range(args.runs):
         kind = KINDS[i % len(KINDS)]
@@ -117,6 +132,7 @@ def main(argv: list[str]) -> int:
             ok, what = False, f"{what}; recording unreadable: {e}"
         if not ok:
             unreadable.append(i)
+        log.append(what)
         print(f"run {i:3d} {kind:9s} {what}{'' if ok else '  RECORDING NOT READABLE'}", flush=True)
     gc.collect()
     after = {"rss_kib": rss_kib(), "fds": fds(), "children": len(children()), "dirs": len(hil_dirs(tmp))}
@@ -130,11 +146,9 @@ def main(argv: list[str]) -> int:
     grew = after["rss_kib"] - before["rss_kib"]
     # Memory: the allocator keeps some pages, so "flat" is a bound, not equality.
     flat = grew < 50 * 1024
-    print(f"  memory growth {grew} KiB ({'flat' if flat else 'GROWING'})")
-    import shutil
-
-    shutil.rmtree(tmp, ignore_errors=True)
-    return 0 if not leaked and flat and not unreadable else 1
+    hung = sum("HUNG" in line for line in log)
+    print(f"  memory growth {grew} KiB ({'flat' if flat else 'GROWING'}); hung after SIGINT: {hung}")
+    return 0 if not leaked and flat and not unreadable and not hung else 1
 
 
 if __name__ == "__main__":
