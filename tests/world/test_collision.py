@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import replace
+from pathlib import Path
 
 from harness.world import Box, Pillar, Wall, World, clearance
 from harness.world.collision import collision
@@ -47,3 +48,30 @@ def test_pillar_and_gap_over_wall(room: World) -> None:
 def test_clearance(room: World) -> None:
     d, what = clearance(room, 5, 1, 0.0, 1.0)
     assert abs(d - 1.0) < 1e-9 and what == "south"
+
+
+def test_broadphase_skips_only_where_nothing_is_within_reach(monkeypatch) -> None:
+    """The plan grid that lets collision() skip the exact test gives the exact test's answer
+    everywhere: near and far from walls, boxes (rotated) and pillars, below and above."""
+    import numpy as np
+
+    from harness.world import collision as module
+    from harness.world.floorplan import load_world
+
+    world = load_world(Path(__file__).resolve().parents[2] / "fixtures" / "worlds" / "clutter.toml")
+    world = replace(world, boxes=(*world.boxes, Box("tilted", (3.0, 3.0), (1.0, 0.4), 0.0, 1.0, 0.6)),
+                    pillars=(*world.pillars, Pillar("post", (7.0, 2.0), 0.15, 0.0, 2.5)))
+    x0, y0, x1, y1 = world.bounds()
+    rng = np.random.default_rng(5)
+    pts = np.column_stack([rng.uniform(x0 - 1, x1 + 1, 4000), rng.uniform(y0 - 1, y1 + 1, 4000),
+                           rng.uniform(world.floor_m - 0.1, world.ceiling_m, 4000)])
+    fast = [collision(world, p, 0.3, 0.25) for p in pts]
+
+    class Everywhere:
+        def near(self, x: float, y: float) -> bool:
+            return True
+
+    monkeypatch.setattr(module, "_grid", lambda w, r: Everywhere())
+    exact = [collision(world, p, 0.3, 0.25) for p in pts]
+    assert fast == exact
+    assert sum(h is not None for h in exact) > 100  # the sample does touch things

@@ -1,0 +1,84 @@
+"""What the lockstep rig switches on for speed changes nothing a client or the recording sees:
+deferred pty output (one write per port per loop iteration) and the plant's steps run in one
+iteration while nothing else is due."""
+
+import time
+
+import serial
+
+from emulators.loop import EventLoop, LoopDevice, Periodic
+from emulators.pty import OutputBatch, PtyPort
+
+
+def _wait(loop: EventLoop, cond, wall_s: float = 2.0) -> None:
+    deadline = time.monotonic() + wall_s
+    while not cond():
+        assert time.monotonic() < deadline, "condition not reached"
+        loop.run_once()
+
+
+def test_deferred_output_goes_out_at_the_end_of_the_iteration_in_order(tmp_path):
+    taps: list[tuple[str, bytes, float]] = []
+    port = PtyPort(tmp_path / "tty0", tap=lambda d, b, t: taps.append((d, b, t)))
+    batch = OutputBatch()
+    port.batch = batch
+    loop = EventLoop(mode="lockstep")
+    loop.add(port)
+    loop.add_flush(batch.flush)
+    with serial.Serial(port.path, 115200, timeout=1) as s:
+        _wait(loop, lambda: port.connected)
+        assert port.write(b"one,", 1.0) and port.write(b"two,", 1.0) and port.write(b"three", 2.0)
+        assert port.tx_bytes == 0 and not taps  # nothing has gone out yet
+        loop.run_once()
+        assert s.read(13) == b"one,two,three"
+        # One tap per instant, with its own time: what the wire carried, in order.
+        assert taps == [("tx", b"one,two,", 1.0), ("tx", b"three", 2.0)]
+        assert port.tx_bytes == 13
+        port.write(b"last", 3.0)
+    port.close()  # closing sends what was written before it
+    assert taps[-1] == ("tx", b"last", 3.0)
+
+
+class _Steps(LoopDevice):
+    """A fixed-step device that logs each instant it runs at (like the plant)."""
+
+    def __init__(self, dt: float, log: list) -> None:
+        self.dt, self.n, self.log = dt, 0, log
+
+    def next_event_time(self) -> float:
+        return (self.n + 1) * self.dt
+
+    def advance(self, now: float) -> None:
+        while self.next_event_time() <= now + 1e-9:
+            self.n += 1
+            self.log.append(("step", self.n * self.dt))
+
+
+def _fly(batched: bool, stop_at: float | None = None) -> tuple[list, int]:
+    log: list = []
+    loop = EventLoop(mode="lockstep")
+    steps = _Steps(0.004, log)
+    loop.add(steps)
+    loop.add(Periodic(0.01, lambda t: log.append(("tick", t))))
+    if batched:
+        loop.batch_while_alone(steps, lambda: stop_at is None or loop.clock.now < stop_at)
+    seen = []
+    while loop.clock.now < 0.5:
+        loop.run_once()
+        seen.append(loop.clock.now)
+    # A batch may run past where the caller stops looking (`batch_while_alone`): compare the
+    # instants both runs reached.
+    return [e for e in log if e[1] < 0.5 - 1e-9], len(seen)
+
+
+def test_batched_steps_dispatch_the_same_instants_in_the_same_order():
+    plain, n_plain = _fly(False)
+    batched, n_batched = _fly(True)
+    assert batched == plain
+    assert n_batched < n_plain  # fewer iterations: the steps between ticks ran in one
+
+
+def test_a_batch_ends_where_the_guard_says_someone_would_look():
+    plain, _ = _fly(False)
+    batched, _ = _fly(True, stop_at=0.1)
+    assert batched == plain
