@@ -9,11 +9,11 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
-import signal
 import tempfile
 from pathlib import Path
 
 from emulators.pixhawk.links import LinkError, make_link
+from emulators.serve import StopSignals, serve
 from harness.errors import UsageError
 from harness.fixtures import find_scenario
 from harness.record import Recorder
@@ -64,19 +64,18 @@ def serve_devices(world: str | None, pose: str | None, links: str, gcs: str | No
             sc = find_scenario(world)
     if pose:
         sc = dataclasses.replace(sc, start=_pose(pose))
-    stop = False
-
-    def on_signal(signum: int, frame: object) -> None:
-        nonlocal stop
-        stop = True
-
-    signal.signal(signal.SIGINT, on_signal)
-    signal.signal(signal.SIGTERM, on_signal)
-    with tempfile.TemporaryDirectory(prefix="hil-devices-") as tmp:
+    # Signals are caught from here on, so one that comes while the devices are built still
+    # ends with them closed and their links removed.
+    with StopSignals() as stop, tempfile.TemporaryDirectory(prefix="hil-devices-") as tmp:
         rec = Recorder(Path(tmp) / "devices.mcap")
-        rig = Rig(sc, seed=sc.seed, mode="realtime", speed=1.0, link_dir=Path(links), recorder=rec,
-                  stall_timeout_s=5.0, gcs=gcs, position_source="truth", links=transports)
         try:
+            rig = Rig(sc, seed=sc.seed, mode="realtime", speed=1.0, link_dir=Path(links), recorder=rec,
+                      stall_timeout_s=5.0, gcs=gcs, position_source="truth", links=transports)
+        except BaseException:
+            rec.finish()
+            raise
+
+        def announce() -> None:
             print(json.dumps({
                 "world": str(sc.world_path),
                 "pose": [sc.start.x, sc.start.y, sc.start.yaw_deg],
@@ -85,8 +84,6 @@ def serve_devices(world: str | None, pose: str | None, links: str, gcs: str | No
                 "mavlink": {"companion": rig.link_values()["mavlink"], **rig.stub.describe()},
                 "alpha_deg": sc.navigator.alpha_deg,
             }), flush=True)
-            rig.loop.run(stop=lambda: stop)
-        finally:
-            rig.close()
-            rec.finish()
+
+        serve(rig.loop, [rig.close, rec.finish], stop=stop, ready=announce)
     return 0
