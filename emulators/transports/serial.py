@@ -19,18 +19,17 @@ from __future__ import annotations
 import errno
 import os
 import select
-import selectors
 from collections.abc import Callable
 
 import serial
 
-from emulators.transports.queue import OutQueue, Tap
+from emulators.transports.queue import OutQueue, QueuedPort, Tap
 
 REOPEN_S = 0.2  # simulated seconds between attempts to reopen a failed line
 OPEN_BAUD = 115200  # set on the line when no rate is given (a gadget port ignores it)
 
 
-class SerialDevicePort:
+class SerialDevicePort(QueuedPort):
     """One existing serial device. Not thread safe: driven by one event loop."""
 
     def __init__(
@@ -148,40 +147,15 @@ class SerialDevicePort:
 
     # --- data --------------------------------------------------------------------------------
 
-    @property
-    def dropped_bytes(self) -> int:
-        return self.out.dropped_bytes
+    def _fileno(self) -> int | None:
+        return self._fd
 
-    @property
-    def tx_bytes(self) -> int:
-        return self.out.tx_bytes
-
-    @property
-    def queued_bytes(self) -> int:
-        return self.out.queued_bytes
-
-    def write(self, data: bytes, now: float) -> bool:
-        if not data:
-            return True
-        if self._fd is None:
-            self.out.dropped_bytes += len(data)
-            return False
-        if not self.out.put(data):
-            return False
-        self._flush(now)
-        return True
-
-    def _write(self, chunk: bytes) -> int:
+    def _raw_write(self, chunk: bytes) -> int:
         assert self._fd is not None
         return os.write(self._fd, chunk)
 
-    def _flush(self, now: float) -> None:
-        if self._fd is None:
-            return
-        try:
-            self.out.flush(self._write, now, self.tap)
-        except OSError:
-            self._lose(now)
+    def _write_failed(self, now: float) -> None:
+        self._lose(now)
 
     def _read_available(self, now: float) -> None:
         while self._fd is not None:
@@ -196,34 +170,5 @@ class SerialDevicePort:
                 raise
             if not data:
                 return
-            self.rx_bytes += len(data)
-            if self.tap is not None:
-                self.tap("rx", data, now)
-            if self.on_bytes is not None:
-                self.on_bytes(data, now)
+            self._received(data, now)
 
-    # --- event-loop interface -----------------------------------------------------------------
-
-    def next_event_time(self) -> float | None:
-        # Reopening waits for `poll_connection` (every loop iteration), never on a timed event:
-        # in lockstep a timed event would move simulated time.
-        return self.out.next_event_time()
-
-    def advance(self, now: float) -> None:
-        self._flush(now)
-
-    def selector_events(self) -> list[tuple[int, int]]:
-        if self._fd is None:
-            return []
-        events = selectors.EVENT_READ
-        if self.out.wants_write_event:
-            events |= selectors.EVENT_WRITE
-        return [(self._fd, events)]
-
-    def on_ready(self, fd: int, events: int, now: float) -> None:
-        if fd != self._fd:
-            return
-        if events & selectors.EVENT_READ:
-            self._read_available(now)
-        if events & selectors.EVENT_WRITE:
-            self._flush(now)

@@ -21,18 +21,17 @@ from __future__ import annotations
 
 import errno
 import select
-import selectors
 import socket
 from collections.abc import Callable
 
-from emulators.transports.queue import OutQueue, Tap
+from emulators.transports.queue import OutQueue, QueuedPort, Tap
 
 DEFAULT_PORT = 10940  # Hokuyo's SCIP port on the Ethernet models
 SECOND_POLICIES = ("takeover", "wait")
 _HUP = select.POLLHUP | select.POLLERR | getattr(select, "POLLRDHUP", 0x2000)
 
 
-class TcpPort:
+class TcpPort(QueuedPort):
     """One TCP server port with at most one client. Not thread safe: driven by one loop."""
 
     def __init__(
@@ -174,41 +173,15 @@ class TcpPort:
 
     # --- data --------------------------------------------------------------------------------
 
-    @property
-    def dropped_bytes(self) -> int:
-        return self.out.dropped_bytes
+    def _fileno(self) -> int | None:
+        return self._client.fileno() if self._client is not None else None
 
-    @property
-    def tx_bytes(self) -> int:
-        return self.out.tx_bytes
-
-    @property
-    def queued_bytes(self) -> int:
-        return self.out.queued_bytes
-
-    def write(self, data: bytes, now: float) -> bool:
-        """Queue bytes for the client. Dropped (and counted) if no client or the queue is full."""
-        if not data:
-            return True
-        if self._client is None:
-            self.out.dropped_bytes += len(data)
-            return False
-        if not self.out.put(data):
-            return False
-        self._flush(now)
-        return True
-
-    def _send(self, chunk: bytes) -> int:
+    def _raw_write(self, chunk: bytes) -> int:
         assert self._client is not None
         return self._client.send(chunk)
 
-    def _flush(self, now: float) -> None:
-        if self._client is None:
-            return
-        try:
-            self.out.flush(self._send, now, self.tap)
-        except (BrokenPipeError, ConnectionResetError):
-            self._drop_client(now)
+    def _write_failed(self, now: float) -> None:
+        self._drop_client(now)
 
     def _read_available(self, now: float) -> None:
         while self._client is not None:
@@ -222,32 +195,5 @@ class TcpPort:
             if not data:
                 self._drop_client(now)  # orderly close
                 return
-            self.rx_bytes += len(data)
-            if self.tap is not None:
-                self.tap("rx", data, now)
-            if self.on_bytes is not None:
-                self.on_bytes(data, now)
+            self._received(data, now)
 
-    # --- event-loop interface -----------------------------------------------------------------
-
-    def next_event_time(self) -> float | None:
-        return self.out.next_event_time()
-
-    def advance(self, now: float) -> None:
-        self._flush(now)
-
-    def selector_events(self) -> list[tuple[int, int]]:
-        if self._client is None:
-            return []
-        events = selectors.EVENT_READ
-        if self.out.wants_write_event:
-            events |= selectors.EVENT_WRITE
-        return [(self._client.fileno(), events)]
-
-    def on_ready(self, fd: int, events: int, now: float) -> None:
-        if self._client is None or fd != self._client.fileno():
-            return
-        if events & selectors.EVENT_READ:
-            self._read_available(now)
-        if events & selectors.EVENT_WRITE:
-            self._flush(now)
