@@ -93,7 +93,7 @@ def raycast_ms(runs: int = 200) -> tuple[float, float]:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("-n", "--runs", type=int, default=3)
+    ap.add_argument("-n", "--runs", type=int, default=3, help="flights (0: ray casting only)")
     ap.add_argument("--scenario", default="office_loop")
     ap.add_argument("--nav", help=f"navigator binary (default {ORTHONAV})")
     ap.add_argument("--no-pin", action="store_true", help="do not pin to one CPU")
@@ -117,11 +117,15 @@ def main(argv: list[str] | None = None) -> int:
                   f"({r['sim'] / r['wall']:.1f}x), flight {r['drive']:.2f} s "
                   f"({r['sim'] / r['drive']:.1f}x); CPU harness {r['cpu']:.2f} s, navigator "
                   f"{r['nav_cpu']:.2f} s; {'passed' if r['passed'] else 'FAILED'}", flush=True)
-    sim = statistics.median(r["sim"] for r in rows)
-    wall = statistics.median(r["wall"] for r in rows)
-    drive = statistics.median(r["drive"] for r in rows)
-    print(f"  median: {sim:.1f} s simulated, {wall:.2f} s wall, speed {sim / wall:.1f}x "
-          f"(flight alone {drive:.2f} s, {sim / drive:.1f}x); load {_load()}", flush=True)
+    if rows:
+        sim = statistics.median(r["sim"] for r in rows)
+        wall = statistics.median(r["wall"] for r in rows)
+        drive = statistics.median(r["drive"] for r in rows)
+        cpu = statistics.median(r["cpu"] for r in rows)
+        nav_cpu = statistics.median(r["nav_cpu"] for r in rows)
+        print(f"  median: {sim:.1f} s simulated, {wall:.2f} s wall, speed {sim / wall:.1f}x "
+              f"(flight alone {drive:.2f} s, {sim / drive:.1f}x); CPU harness {cpu:.2f} s, "
+              f"navigator {nav_cpu:.2f} s; load {_load()}", flush=True)
     if not args.no_raycast:
         med, best = raycast_ms()
         print(f"raycast: 1081 beams x 200 walls + 10 pillars: median {med:.3f} ms, "
