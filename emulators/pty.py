@@ -84,6 +84,8 @@ class PtyPort:
         self._pending: list[tuple[bytes, float]] = []
         self._paced_until = 0.0  # sim time when the line is free again (paced links)
         self._master: int | None = None
+        self._poller: select.poll | None = None
+        self._poller_fd: int | None = None
         self.slave_path = ""
         self._open_pty()
 
@@ -126,6 +128,7 @@ class PtyPort:
         if self._master is not None:
             os.close(self._master)
             self._master = None
+            self._poller = self._poller_fd = None
         self._drop_queue()
         self.connected = False
         if self.link is not None:
@@ -157,8 +160,11 @@ class PtyPort:
         """Check POLLHUP on the master and report a client arriving or leaving."""
         if self._master is None:
             return
-        p = select.poll()
-        p.register(self._master, select.POLLIN | select.POLLHUP)
+        p = self._poller
+        if p is None or self._poller_fd != self._master:
+            p = self._poller = select.poll()  # one per master: polled on every loop iteration
+            self._poller_fd = self._master
+            p.register(self._master, select.POLLIN | select.POLLHUP)
         revents = 0
         for _fd, ev in p.poll(0):
             revents |= ev
