@@ -54,7 +54,8 @@ bench: venv nav
 	$(PY) -m pytest -q -m benchmark -s
 	$(PY) tools/bench.py
 
-# Realistic bugs patched into scratch copies of the navigator: every one must fail a scenario.
+# Realistic bugs patched into scratch copies of the navigator, each proved to be the mutant (its
+# binary's hash), each flown through the whole acceptance battery: every one must be caught.
 mutants: venv nav
 	$(PY) tests/mutants/run.py
 

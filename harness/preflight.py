@@ -27,6 +27,9 @@ class BatteryRun:
 
 
 def load_battery(path: Path) -> list[dict]:
+    """The battery's runs, each {"scenario": name or path, "seed"?, "mode"?}; a run with `glob`
+    instead of `scenario` stands for every scenario file it matches (relative to the battery
+    file, in name order), such as the whole fault catalogue."""
     try:
         doc = tomllib.loads(path.read_text())
     except (OSError, tomllib.TOMLDecodeError) as e:
@@ -34,13 +37,21 @@ def load_battery(path: Path) -> list[dict]:
     runs = doc.get("run")
     if not isinstance(runs, list) or not runs:
         raise ScenarioError(f"{path}: expected one or more [[run]] tables with a `scenario` key")
+    out = []
     for i, r in enumerate(runs):
-        if not isinstance(r, dict) or "scenario" not in r:
-            raise ScenarioError(f"{path}: run[{i}]: missing key `scenario`")
-        unknown = set(r) - set(RUN_KEYS)
+        if not isinstance(r, dict) or ("scenario" in r) == ("glob" in r):
+            raise ScenarioError(f"{path}: run[{i}]: expected one of the keys `scenario` or `glob`")
+        unknown = set(r) - set(RUN_KEYS) - {"glob"}
         if unknown:
-            raise ScenarioError(f"{path}: run[{i}]: unknown key {sorted(unknown)[0]!r}; expected {', '.join(RUN_KEYS)}")
-    return runs
+            raise ScenarioError(f"{path}: run[{i}]: unknown key {sorted(unknown)[0]!r}; expected {', '.join(RUN_KEYS)}, glob")
+        if "glob" in r:
+            files = sorted(path.parent.glob(str(r["glob"])))
+            if not files:
+                raise ScenarioError(f"{path}: run[{i}]: glob {r['glob']!r} matches no scenario file")
+            out += [{**{k: v for k, v in r.items() if k != "glob"}, "scenario": str(f)} for f in files]
+        else:
+            out.append(r)
+    return out
 
 
 def run_battery(nav: str | None, battery: Path | None, out: Path | None,
