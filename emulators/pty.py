@@ -1,6 +1,6 @@
 """A serial device on a pseudo-terminal: the emulator holds the master, a client opens the slave.
 
-Why each piece is here (measured on Linux, see SCIP_NOTES section 7.3):
+Why each piece is here (measured on Linux, see docs/SCIP.md section 7.3):
 - the slave is set raw at once, before any client opens it, or the line discipline echoes our own
   output back to us and turns a client's LF into CRLF;
 - the emulator never keeps a slave fd open, so poll(master) reports POLLHUP exactly while no

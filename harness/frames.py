@@ -1,6 +1,6 @@
 """Frames: rotations (R = Rz(yaw) Ry(pitch) Rx(roll)), scanner mounts, world <-> map frame.
 
-World is ENU (DESIGN.md section 4). The navigator's map frame (CONTRACT.md) has its origin at
+World is ENU (docs/METHOD.md section 4). The navigator's map frame (CONTRACT.md) has its origin at
 the start position on the floor and its x axis along the multiple of alpha nearest to the initial
 heading: yaw0_grid = alpha * round(yaw0 / alpha). Pure geometry: nothing here knows a scenario.
 """

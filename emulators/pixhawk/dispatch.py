@@ -44,7 +44,7 @@ def handle(stub: Autopilot, lk: LinkState, m: mavlink.MAVLink_message, now: floa
         return  # the link is "dead"; only the command that can revive it gets through
     if src not in lk.peers:
         lk.peers.add(src)
-        stub.send_heartbeat(now, only=lk)  # fast discovery (NOTES 6)
+        stub.send_heartbeat(now, only=lk)  # fast discovery (docs/MAVLINK.md 6)
     try:
         if mtype in ("COMMAND_LONG", "COMMAND_INT"):
             _on_command(stub, lk, m, now)

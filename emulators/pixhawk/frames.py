@@ -1,4 +1,4 @@
-"""The one conversion between the harness's ENU world and MAVLink's NED (DESIGN section 4).
+"""The one conversion between the harness's ENU world and MAVLink's NED (docs/METHOD.md section 4).
 
 x_ned = y_enu, y_ned = x_enu, z_ned = -z_enu, yaw_ned = pi/2 - yaw_enu. Body axes go from FLU to
 FRD: roll keeps its sign, pitch and yaw rates flip (a positive FLU pitch is nose down, a positive

@@ -1,7 +1,7 @@
 """The parameter table and PX4's PARAM protocol encoding.
 
 PX4 sends integer parameters bytewise: the int32's four bytes travel in the float field of
-PARAM_VALUE / PARAM_SET (MAVSDK decodes that because the autopilot is PX4, MAVLINK_NOTES 4.7).
+PARAM_VALUE / PARAM_SET (MAVSDK decodes that because the autopilot is PX4, docs/MAVLINK.md 4.7).
 Only parameters some behaviour of the stub reads are listed, with PX4's defaults and units.
 """
 

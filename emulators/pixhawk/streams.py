@@ -47,7 +47,7 @@ VISION = M.MAV_SYS_STATUS_SENSOR_VISION_POSITION
 MOTORS = M.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS
 AHRS = M.MAV_SYS_STATUS_AHRS
 PREARM = M.MAV_SYS_STATUS_PREARM_CHECK
-# The capability bits PX4's mavlink_main.cpp reports (MAVLINK_NOTES 4.1); 1024 is
+# The capability bits PX4's mavlink_main.cpp reports (docs/MAVLINK.md 4.1); 1024 is
 # SET_ACTUATOR_TARGET, no longer named in pymavlink.
 PX4_CAPABILITIES = 0xE4EF
 PX4_VERSION = (1 << 24) | (14 << 16) | (0 << 8) | M.FIRMWARE_VERSION_TYPE_OFFICIAL

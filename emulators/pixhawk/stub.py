@@ -1,6 +1,6 @@
 """The PX4-like Pixhawk stub: MAVLink on every link, modes, failsafes, and the vehicle it flies.
 
-What a client sees is PX4 (MAVLINK_NOTES has the evidence for each rule): sysid 1 / compid 1,
+What a client sees is PX4 (docs/MAVLINK.md has the evidence for each rule): sysid 1 / compid 1,
 a PX4-shaped HEARTBEAT at 1 Hz plus one at once for each new peer and on every mode or arming
 change, streams per link, a COMMAND_ACK for every command, PX4's bytewise parameters.
 
@@ -32,7 +32,7 @@ import math
 import os
 from collections.abc import Callable
 
-os.environ.setdefault("MAVLINK20", "1")  # before any pymavlink.mavutil import (NOTES 9.1)
+os.environ.setdefault("MAVLINK20", "1")  # before any pymavlink.mavutil import (docs/MAVLINK.md 9.1)
 
 import numpy as np  # noqa: E402
 from pymavlink.dialects.v20 import common as mavlink  # noqa: E402

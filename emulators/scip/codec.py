@@ -1,7 +1,7 @@
 """SCIP 2.0 wire format: checksums, character encodings, data blocks and reply framing.
 
 Everything here is pure bytes in, bytes out (no device state, no clock), so each piece is checked
-against the worked examples and real captures in SCIP_NOTES sections 1 and 3. `parse_reply` is the
+against the worked examples and real captures in docs/SCIP.md sections 1 and 3. `parse_reply` is the
 decoding side, used by the tests and usable by any Python client.
 """
 
@@ -13,20 +13,20 @@ from dataclasses import dataclass, field
 import numpy as np
 
 LF = b"\n"
-BLOCK = 64  # characters of data per line before its sum (SCIP_NOTES 2.12, "Data blocks")
-TIMER_MODULO = 1 << 24  # the 24-bit millisecond timer (SCIP_NOTES 5)
-# Tag ("string characters") alphabet and length (SCIP_NOTES 1.1).
+BLOCK = 64  # characters of data per line before its sum (docs/SCIP.md 2.12, "Data blocks")
+TIMER_MODULO = 1 << 24  # the 24-bit millisecond timer (docs/SCIP.md 5)
+# Tag ("string characters") alphabet and length (docs/SCIP.md 1.1).
 TAG_MAX = 16
 TAG_CHARS = frozenset(b"abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789 ._+@")
 
 
 def checksum(data: bytes) -> bytes:
-    """The one-character SCIP sum: (sum of bytes) & 0x3F, plus 0x30 (SCIP_NOTES 1.2)."""
+    """The one-character SCIP sum: (sum of bytes) & 0x3F, plus 0x30 (docs/SCIP.md 1.2)."""
     return bytes(((sum(data) & 0x3F) + 0x30,))
 
 
 def encode(value: int, chars: int) -> bytes:
-    """Big-endian 6-bit encoding in `chars` characters (2, 3 or 4; SCIP_NOTES 1.3)."""
+    """Big-endian 6-bit encoding in `chars` characters (2, 3 or 4; docs/SCIP.md 1.3)."""
     if not 0 <= value < 1 << (6 * chars):
         raise ValueError(f"{value} does not fit in {chars} SCIP characters")
     return bytes(((value >> (6 * (chars - 1 - i))) & 0x3F) + 0x30 for i in range(chars))
@@ -57,7 +57,7 @@ def decode_array(data: bytes, chars: int) -> np.ndarray:
 
 def data_lines(payload: bytes) -> list[bytes]:
     """Cut encoded data into 64-character lines, each followed by its sum. Values straddle lines,
-    and a payload that is a multiple of 64 gets no extra empty line (SCIP_NOTES 2.12)."""
+    and a payload that is a multiple of 64 gets no extra empty line (docs/SCIP.md 2.12)."""
     return [
         payload[i : i + BLOCK] + checksum(payload[i : i + BLOCK])
         for i in range(0, len(payload), BLOCK)
@@ -65,18 +65,18 @@ def data_lines(payload: bytes) -> list[bytes]:
 
 
 def status_line(status: bytes) -> bytes:
-    """Two status characters and their sum, e.g. b"00P" (SCIP_NOTES 1.2)."""
+    """Two status characters and their sum, e.g. b"00P" (docs/SCIP.md 1.2)."""
     return status + checksum(status)
 
 
 def info_line(key: str, value: str) -> bytes:
-    """A VV/PP/II line `KEY:value;s`; the sum covers the text before the `;` (SCIP_NOTES 1.2)."""
+    """A VV/PP/II line `KEY:value;s`; the sum covers the text before the `;` (docs/SCIP.md 1.2)."""
     text = f"{key}:{value}".encode("latin-1")
     return text + b";" + checksum(text)
 
 
 def timestamp_line(ms: int) -> bytes:
-    """The 4-character timer value and its sum (SCIP_NOTES 2.6, 2.12)."""
+    """The 4-character timer value and its sum (docs/SCIP.md 2.6, 2.12)."""
     t = encode(ms % TIMER_MODULO, 4)
     return t + checksum(t)
 
@@ -87,12 +87,12 @@ def frame(echo: bytes, status: bytes, lines: Sequence[bytes] = ()) -> bytes:
 
 
 def frame_scip11(echo: bytes, status: bytes, lines: Sequence[bytes] = ()) -> bytes:
-    """A SCIP 1.1 reply: a one-character status and no sums anywhere (SCIP_NOTES 4)."""
+    """A SCIP 1.1 reply: a one-character status and no sums anywhere (docs/SCIP.md 4)."""
     return echo + LF + status + LF + b"".join(line + LF for line in lines) + LF
 
 
 def tag_error(tag: bytes) -> bytes | None:
-    """The status for a bad `;` string: 0G too long, 0H bad characters (SCIP_NOTES 1.1)."""
+    """The status for a bad `;` string: 0G too long, 0H bad characters (docs/SCIP.md 1.1)."""
     if len(tag) > TAG_MAX:
         return b"0G"
     if any(c not in TAG_CHARS for c in tag):

@@ -1,5 +1,5 @@
 """SCIP command handlers: one function per command symbol, each turning a command line into the
-device's reply bytes and the state change it implies (SCIP_NOTES sections 1.4, 2 and 4).
+device's reply bytes and the state change it implies (docs/SCIP.md sections 1.4, 2 and 4).
 
 The handlers read and change the device (a `context.Scanner`) through its plain attributes; timing (when a reply is
 due) and streaming (the scan messages after an MD acknowledgement) live in `device.py`.
@@ -13,7 +13,7 @@ from emulators.scip import codec
 from emulators.scip.codec import frame, info_line
 from emulators.scip.context import Scanner
 
-# Parameter length of each command (SCIP_NOTES 2): start(4) end(4) cluster(2) [interval(1)
+# Parameter length of each command (docs/SCIP.md 2): start(4) end(4) cluster(2) [interval(1)
 # count(2)] for the data commands.
 PARAM_LEN = {
     "VV": 0, "PP": 0, "II": 0, "BM": 0, "QT": 0, "RS": 0,
@@ -22,7 +22,7 @@ PARAM_LEN = {
     "RB": 0, "%ST": 0,
 }  # fmt: skip
 # In time-adjust mode only these are served; anything else answers 0E, which is what urg_library
-# expects for QT there (SCIP_NOTES 1.4, pitfall 2). RS keeps TM mode (SCIP_NOTES 2.5). Serving
+# expects for QT there (docs/SCIP.md 1.4, pitfall 2). RS keeps TM mode (docs/SCIP.md 2.5). Serving
 # VV/PP/II there is INFERRED (the spec only says "other commands refused").
 TM_MODE_COMMANDS = frozenset({"TM", "VV", "PP", "II", "RS", "%ST"})
 # RB reboots only when a second one follows within this long ([SIM], [LX] `reboot`).
@@ -30,7 +30,7 @@ RB_WINDOW_S = 1.0
 # %ST's state codes ([LX] `laser_states`): standby, time adjustment, single scan, multi scan,
 # error detected.
 ST_STANDBY, ST_TIME_ADJUST, ST_SINGLE, ST_MULTI, ST_ERROR = "000", "002", "003", "004", "900"
-# Bit rates SS knows at all (SCIP_NOTES 2.7); the model's own subset decides 04.
+# Bit rates SS knows at all (docs/SCIP.md 2.7); the model's own subset decides 04.
 SS_RATES = frozenset({19200, 38400, 57600, 115200, 250000, 500000, 750000})
 
 Handler = Callable[[Scanner, bytes, bytes, float], bytes]
@@ -46,7 +46,7 @@ def execute(dev: Scanner, line: bytes, now: float) -> bytes:
         return _execute_scip11(dev, line)
     cmd, sep, tag = line.partition(b";")
     if len(cmd) < 2:
-        # Too short to hold a command symbol: "insufficient parameters 2" (INFERRED, SCIP_NOTES
+        # Too short to hold a command symbol: "insufficient parameters 2" (INFERRED, docs/SCIP.md
         # 1.4 lists 0F without saying when it is used).
         return frame(line, b"0F")
     # The UST series' extra commands are `%` and two letters ([LX] `_send_cmd`).
@@ -60,14 +60,14 @@ def execute(dev: Scanner, line: bytes, now: float) -> bytes:
     params = cmd[len(sym):]
     want = PARAM_LEN[sym]
     if len(params) < want:
-        return frame(line, b"0C")  # too short ([SIM]'s rule, SCIP_NOTES 1.4)
+        return frame(line, b"0C")  # too short ([SIM]'s rule, docs/SCIP.md 1.4)
     if len(params) > want:
         return frame(line, b"0D")  # longer, without a `;`
     return HANDLERS[sym](dev, line, params, now)
 
 
 def _execute_scip11(dev: Scanner, line: bytes) -> bytes:
-    # SCIP_NOTES 4 and pitfall 12: SCIP2.0 switches; V answers like SCIP 1.1 (unsummed lines,
+    # docs/SCIP.md 4 and pitfall 12: SCIP2.0 switches; V answers like SCIP 1.1 (unsummed lines,
     # INFERRED); anything else gets the one-character status E.
     if line == b"SCIP2.0":
         dev.scip_version = "2.0"
@@ -112,7 +112,7 @@ def _ii(dev: Scanner, line: bytes, params: bytes, now: float) -> bytes:
         ("SCSP", scsp),
         ("MESM", mesm),
         ("SBPS", m.sbps(dev.bitrate)),
-        ("TIME", f"{dev.timer_ms(now):06X}"),  # hex, same counter as TM1 (SCIP_NOTES 3.4)
+        ("TIME", f"{dev.timer_ms(now):06X}"),  # hex, same counter as TM1 (docs/SCIP.md 3.4)
         ("STAT", stat),
     ]
     return frame(line, b"00", [info_line(k, v) for k, v in fields])
@@ -123,7 +123,7 @@ def _ii(dev: Scanner, line: bytes, params: bytes, now: float) -> bytes:
 
 def _bm(dev: Scanner, line: bytes, params: bytes, now: float) -> bytes:
     if dev.error_code is not None:
-        return frame(line, b"01")  # laser malfunction (SCIP_NOTES 2.3)
+        return frame(line, b"01")  # laser malfunction (docs/SCIP.md 2.3)
     if dev.laser_on:
         return frame(line, b"02")
     dev.laser_on = True
@@ -137,7 +137,7 @@ def _qt(dev: Scanner, line: bytes, params: bytes, now: float) -> bytes:
 
 
 def _rs(dev: Scanner, line: bytes, params: bytes, now: float) -> bytes:
-    # Laser off, default motor speed and bit rate, timer reset (SCIP_NOTES 2.5).
+    # Laser off, default motor speed and bit rate, timer reset (docs/SCIP.md 2.5).
     dev.stop_stream()
     dev.laser_on = False
     dev.motor_level = 0
@@ -215,13 +215,13 @@ def _ss(dev: Scanner, line: bytes, params: bytes, now: float) -> bytes:
         return frame(line, b"03")
     if rate not in dev.model.bitrates:
         return frame(line, b"04")
-    dev.bitrate = rate  # over USB this changes nothing on the link (SCIP_NOTES 2.7 note 3)
+    dev.bitrate = rate  # over USB this changes nothing on the link (docs/SCIP.md 2.7 note 3)
     return frame(line, b"00")
 
 
 def _cr(dev: Scanner, line: bytes, params: bytes, now: float) -> bytes:
     if not dev.model.cr_supported:
-        return frame(line, b"04")  # UTM-30LX: CR00 -> 04T (SCIP_NOTES 2.8, VERIFIED)
+        return frame(line, b"04")  # UTM-30LX: CR00 -> 04T (docs/SCIP.md 2.8, VERIFIED)
     level = _digits(params)
     if level is None:
         return frame(line, b"01")
@@ -252,7 +252,7 @@ def _hs(dev: Scanner, line: bytes, params: bytes, now: float) -> bytes:
 
 def _scan_params(dev: Scanner, params: bytes) -> tuple[bytes, tuple[int, ...]]:
     """Check start/end/cluster[/interval/count]; returns (status, values). Codes 01-07 in the
-    order of SCIP_NOTES 2.12's MD table; end beyond the last step is 04, end < start 05."""
+    order of docs/SCIP.md 2.12's MD table; end beyond the last step is 04, end < start 05."""
     fields = [(params[0:4], b"01"), (params[4:8], b"02"), (params[8:10], b"03")]
     if len(params) == 13:
         fields += [(params[10:11], b"06"), (params[11:13], b"07")]
@@ -277,7 +277,7 @@ def _gd(dev: Scanner, line: bytes, params: bytes, now: float) -> bytes:
     if dev.error_code is not None:
         return frame(line, b"%02d" % dev.error_code)
     if not dev.laser_on:
-        return frame(line, b"10")  # "Laser is off" (SCIP_NOTES 2.11)
+        return frame(line, b"10")  # "Laser is off" (docs/SCIP.md 2.11)
     start, end, size = v
     kind = line[1:2].decode("latin-1")
     return frame(line, b"00", dev.single_scan_lines(kind, start, end, size, now))

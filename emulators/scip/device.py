@@ -24,14 +24,14 @@ from emulators.scip.scan import ScanSampler, encode_scan, scan_lines
 
 EPS = 1e-9  # float slack when comparing simulated times to scan boundaries
 MAX_LINE = 512  # a command line longer than this is cut (no real command comes close)
-TM_REPLY_S = 0.001  # in time-adjust mode replies come in about 1 ms (SCIP_NOTES 5)
+TM_REPLY_S = 0.001  # in time-adjust mode replies come in about 1 ms (docs/SCIP.md 5)
 
 ScanHook = Callable[["ScipDevice", float], None]
 
 
 @dataclass
 class Stream:
-    """An MD/MS/ME request in progress (SCIP_NOTES 2.12)."""
+    """An MD/MS/ME request in progress (docs/SCIP.md 2.12)."""
 
     kind: str  # D, S or E
     echo: bytes  # the command line as sent; bytes 13:15 (the count) become the remaining scans
@@ -128,7 +128,7 @@ class ScipDevice:
         return self.stream.remaining if self.stream.count else 0
 
     def timer_ms(self, t: float) -> int:
-        """The 24-bit millisecond timer at simulated time `t` (SCIP_NOTES 5): RS zeroes it, it
+        """The 24-bit millisecond timer at simulated time `t` (docs/SCIP.md 5): RS zeroes it, it
         wraps at 2**24, and TM1, II TIME and scan timestamps all read it."""
         ms = math.floor((t - self._timer_zero) * 1000.0 + 1e-6)
         return (max(ms, 0) + self.time_offset_ms) % codec.TIMER_MODULO
@@ -157,7 +157,7 @@ class ScipDevice:
         now: float,
     ) -> None:
         # The laser switches on by itself; the first scan is the sweep starting at the next
-        # boundary, sent when it ends (scan data is sent at scan end, SCIP_NOTES 7.1).
+        # boundary, sent when it ends (scan data is sent at scan end, docs/SCIP.md 7.1).
         self.laser_on = True
         t0 = self.next_boundary(now, strict=False)
         self.stream = Stream(kind, echo, start, end, cluster, skip, count, count, t0)
@@ -186,7 +186,7 @@ class ScipDevice:
         finished = s.count > 0 and s.remaining <= 0
         if finished:
             self.stream = None
-            self.laser_on = False  # off again after `count` scans (SCIP_NOTES 2.12)
+            self.laser_on = False  # off again after `count` scans (docs/SCIP.md 2.12)
         else:
             s.next_t0 = t0 + (s.skip + 1) * self.period_s
         if now < self.stalled_until:
@@ -243,7 +243,7 @@ class ScipDevice:
         elif self.time_adjust:
             due = now + TM_REPLY_S
         else:
-            due = self.next_boundary(now)  # about one scan period later (SCIP_NOTES 5)
+            due = self.next_boundary(now)  # about one scan period later (docs/SCIP.md 5)
         if self._pending:
             due = max(due, self._pending[-1][0])
         self._pending.append((due, line))

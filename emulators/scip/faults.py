@@ -1,4 +1,4 @@
-"""Fault injection at the byte level, scheduled on simulated time (DESIGN section 6).
+"""Fault injection at the byte level, scheduled on simulated time (docs/METHOD.md section 6).
 
 `device.faults` is a `Faults`; each method takes `at` (simulated seconds; None = now) and runs
 from the device's own event schedule, so a fault lands at the same instant in every timing mode.
@@ -142,7 +142,7 @@ class Faults:
     def enter_error(
         self, code: int = 50, *, at: float | None = None, duration: float | None = None
     ) -> None:
-        """Hardware trouble (status 50-97, SCIP_NOTES 2.11/2.12): a running stream ends with one
+        """Hardware trouble (status 50-97, docs/SCIP.md 2.11/2.12): a running stream ends with one
         message carrying `code`, data commands answer `code`, BM answers 01, II STAT says so."""
         if not 21 <= code <= 97:
             raise ValueError(f"error status {code}: expected 21..97")

@@ -1,8 +1,8 @@
 """Per-model tables: what a UTM-30LX, URG-04LX and URG-04LX-UG01 say and how they behave, and
 the Ethernet UTM-30LX-EW and UST-10LX (their strings are mostly INFERRED, see below).
 
-Every string is the real device's (SCIP_NOTES section 3, VERIFIED from captures), every number is
-the PP table or SCIP_NOTES section 5. A custom scanner is one more `ScannerModel`, built with
+Every string is the real device's (docs/SCIP.md section 3, VERIFIED from captures), every number is
+the PP table or docs/SCIP.md section 5. A custom scanner is one more `ScannerModel`, built with
 `ScannerModel.from_pp` from any PP table.
 """
 
@@ -12,7 +12,7 @@ import dataclasses
 from collections.abc import Mapping
 from dataclasses import dataclass
 
-# Commands every SCIP 2.0 model here answers (SCIP_NOTES 2; ME/GE are UTM-only, 2.12).
+# Commands every SCIP 2.0 model here answers (docs/SCIP.md 2; ME/GE are UTM-only, 2.12).
 BASE_COMMANDS = frozenset(
     {"VV", "PP", "II", "BM", "QT", "RS", "TM", "SS", "CR", "HS", "GD", "GS", "MD", "MS"}
 )
@@ -21,7 +21,7 @@ BASE_COMMANDS = frozenset(
 @dataclass(frozen=True)
 class RangeNoise:
     """Gaussian range noise: `sigma_near_m` up to `knee_m`, then `sigma_far_m` absolute, or
-    `far_fraction` of the range when that is set (SCIP_NOTES 5 and the data sheets)."""
+    `far_fraction` of the range when that is set (docs/SCIP.md 5 and the data sheets)."""
 
     knee_m: float
     sigma_near_m: float
@@ -31,7 +31,7 @@ class RangeNoise:
 
 @dataclass(frozen=True)
 class ErrorCodes:
-    """Range values that stand for a failed measurement (SCIP_NOTES 5, "Error codes")."""
+    """Range values that stand for a failed measurement (docs/SCIP.md 5, "Error codes")."""
 
     no_return: int
     too_near: int
@@ -52,7 +52,7 @@ class ScannerModel:
     amax: int
     afrt: int
     scan_rpm: int
-    last_step: int  # highest step a G/M command may name ("Step D", SCIP_NOTES 5)
+    last_step: int  # highest step a G/M command may name ("Step D", docs/SCIP.md 5)
     scsp_default: str  # II SCSP text at the standard speed
     mesm: str  # II MESM while measuring
     sbps_usb: str | None  # II SBPS text of a USB-only link; None: the RS-232 rate is shown
@@ -61,8 +61,8 @@ class ScannerModel:
     errors: ErrorCodes
     commands: frozenset[str]
     starts_scip11: bool = False
-    cr_supported: bool = True  # "UTM-30LX is not compatible to this command" (SCIP_NOTES 2.8)
-    hs_supported: bool = True  # URG-04LX before firmware 3.2.00: no HS (SCIP_NOTES 2.9)
+    cr_supported: bool = True  # "UTM-30LX is not compatible to this command" (docs/SCIP.md 2.8)
+    hs_supported: bool = True  # URG-04LX before firmware 3.2.00: no HS (docs/SCIP.md 2.9)
     bitrates: frozenset[int] = frozenset({19200, 38400, 57600, 115200, 250000, 500000, 750000})
     default_bitrate: int = 115200
     # II MESM per state (idle, single scan, streaming) on models that report the state there
@@ -78,7 +78,7 @@ class ScannerModel:
 
     @property
     def pp(self) -> tuple[tuple[str, str], ...]:
-        """The PP fields in the order the device sends them (SCIP_NOTES 2.2)."""
+        """The PP fields in the order the device sends them (docs/SCIP.md 2.2)."""
         return (
             ("MODL", self.modl),
             ("DMIN", str(self.dmin)),
@@ -151,7 +151,7 @@ UTM_30LX = ScannerModel(
     sbps_usb="USB Full Speed",
     stat_ok="Sensor works well.",
     noise=RangeNoise(knee_m=10.0, sigma_near_m=0.030, sigma_far_m=0.050),
-    # 1 no object, 2 too near, 4 out of range; a weak return is "5 other" (SCIP_NOTES 5).
+    # 1 no object, 2 too near, 4 out of range; a weak return is "5 other" (docs/SCIP.md 5).
     errors=ErrorCodes(no_return=1, too_near=2, out_of_range=4, weak=5, unmeasurable=5),
     commands=BASE_COMMANDS | {"ME", "GE"},
     cr_supported=False,
@@ -177,7 +177,7 @@ URG_04LX = ScannerModel(
     last_step=768,
     scsp_default="Initial(600[rpm])<-Default setting by user",
     mesm="CLASSIC",
-    sbps_usb=None,  # also has RS-232: II shows the rate (SCIP_NOTES 3.2)
+    sbps_usb=None,  # also has RS-232: II shows the rate (docs/SCIP.md 3.2)
     stat_ok="Sensor works well.",
     noise=RangeNoise(knee_m=1.0, sigma_near_m=0.010, far_fraction=0.01),
     # 0 no echo ("possibly at 22 m"), 1 low intensity, 6 others, 19 non-measurable step.
@@ -200,7 +200,7 @@ URG_04LX_UG01 = dataclasses.replace(
         ("SERI", "H1510998"),
     ),
     modl="URG-04LX-UG01(Simple-URG)(Hokuyo Automatic Co.,Ltd.)",
-    sbps_usb="USB Full Speed",  # USB only; the UG01 II reply is UNVERIFIED (SCIP_NOTES 3.3)
+    sbps_usb="USB Full Speed",  # USB only; the UG01 II reply is UNVERIFIED (docs/SCIP.md 3.3)
     starts_scip11=False,  # answers SCIP2.0 with 0Ee
     hs_supported=True,
     bitrates=frozenset({19200, 38400, 57600, 115200}),

@@ -10,7 +10,7 @@ from emulators.scip import codec
 from emulators.scip.models import ScannerModel
 from emulators.scip.room import RangeSource
 
-S_CEILING = 4095  # the largest 2-character value (GS/MS; SCIP_NOTES 1.3, 5)
+S_CEILING = 4095  # the largest 2-character value (GS/MS; docs/SCIP.md 1.3, 5)
 
 
 class ScanSampler:
@@ -68,7 +68,7 @@ class ScanSampler:
 def cluster(
     dist: np.ndarray, inten: np.ndarray, size: int, dmin: int
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Merge groups of `size` steps into the minimum non-error value of each group (SCIP_NOTES
+    """Merge groups of `size` steps into the minimum non-error value of each group (docs/SCIP.md
     2.12); a group of errors only keeps its first step's code. A partial last group is sent, as
     [SIM] does (urg_library and the reference navigator accept ceil or floor)."""
     if size <= 1:
@@ -91,7 +91,7 @@ def encode_scan(
     kind: str, dist: np.ndarray, inten: np.ndarray, start: int, end: int, size: int, dmin: int
 ) -> bytes:
     """The encoded data string: D 3 characters, S 2 characters (clipped to 4095), E distance then
-    intensity per step, 3 characters each (SCIP_NOTES 2.12, pitfall 8)."""
+    intensity per step, 3 characters each (docs/SCIP.md 2.12, pitfall 8)."""
     d, i = cluster(dist[start : end + 1], inten[start : end + 1], size, dmin)
     if kind == "S":
         return codec.encode_array(np.minimum(d, S_CEILING), 2)

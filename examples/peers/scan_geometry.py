@@ -140,7 +140,7 @@ def predicted_motion(delta: np.ndarray, turn_hint: float | None) -> np.ndarray:
 class Deskew:
     """Turn compensation of one sweep with the recent turn rate (constant rate).
 
-    Step k of a sweep is measured (k / ARES) of a revolution after the scan's timestamp (SCIP_NOTES
+    Step k of a sweep is measured (k / ARES) of a revolution after the scan's timestamp (docs/SCIP.md
     2.12: the timestamp is the timer at step 0), so at 90 deg/s a UTM-30LX sweep bends by about
     1.7 degrees. Each point is turned into the scanner frame at the moment the sweep passes the
     front step (AFRT): an undeskewed match lands there too, being the sweep's middle, and the

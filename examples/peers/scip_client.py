@@ -1,9 +1,9 @@
 """A small SCIP 2.0 client of our own for the horizontal UTM-30LX (no code from the emulators),
 on a serial device or, for the Ethernet models, `tcp:HOST:PORT`.
 
-Setup (SCIP_NOTES 2.2-2.4, 6.1): an empty line, `QT`, `PP` for the geometry, then `MD` over the
+Setup (docs/SCIP.md 2.2-2.4, 6.1): an empty line, `QT`, `PP` for the geometry, then `MD` over the
 full range, cluster 1, count 0 (unlimited), skip 0 (40 Hz) unless a lower rate is asked for. Scans are parsed line by line with a small
-state machine (SCIP_NOTES 1.1, 1.2, 2.12): echo, status `99b`, the 4-character timestamp with its
+state machine (docs/SCIP.md 1.1, 1.2, 2.12): echo, status `99b`, the 4-character timestamp with its
 sum, 64-character data blocks with their sums, an empty line. A scan with any bad sum, a wrong
 length or a missing piece is dropped, and parsing resynchronises at the next echo line. The 24-bit
 millisecond timestamp is unwrapped into a monotonic count.
@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 import serial
 
-TIMER_MODULO = 1 << 24  # the scanner's 24-bit millisecond timer (SCIP_NOTES 2.12)
+TIMER_MODULO = 1 << 24  # the scanner's 24-bit millisecond timer (docs/SCIP.md 2.12)
 SETUP_TIMEOUT_S = 5.0  # wall time allowed for one setup reply (a safety net, not a measurement)
 GEOMETRY_KEYS = ("DMIN", "DMAX", "ARES", "AMIN", "AMAX", "AFRT", "SCAN")
 
@@ -28,7 +28,7 @@ class ScipError(RuntimeError):
 
 
 def checksum(data: bytes) -> int:
-    """The SCIP sum character: (sum of bytes) & 0x3F, plus 0x30 (SCIP_NOTES 1.2)."""
+    """The SCIP sum character: (sum of bytes) & 0x3F, plus 0x30 (docs/SCIP.md 1.2)."""
     return (sum(data) & 0x3F) + 0x30
 
 
@@ -38,7 +38,7 @@ def line_ok(line: bytes) -> bool:
 
 
 def decode_values(data: bytes, chars: int) -> np.ndarray:
-    """Big-endian 6-bit decoding of concatenated `chars`-character values (SCIP_NOTES 1.3)."""
+    """Big-endian 6-bit decoding of concatenated `chars`-character values (docs/SCIP.md 1.3)."""
     a = np.frombuffer(data, dtype=np.uint8).astype(np.int64) - 0x30
     a = a.reshape(-1, chars)
     shifts = 6 * np.arange(chars - 1, -1, -1, dtype=np.int64)
@@ -47,7 +47,7 @@ def decode_values(data: bytes, chars: int) -> np.ndarray:
 
 @dataclass(frozen=True)
 class Geometry:
-    """The PP fields a client needs (SCIP_NOTES 2.2)."""
+    """The PP fields a client needs (docs/SCIP.md 2.2)."""
 
     dmin_mm: int
     dmax_mm: int
@@ -194,7 +194,7 @@ class ScipClient:
 
     def _command(self, cmd: bytes) -> list[bytes]:
         """Send one command and return its reply lines after the echo (status first), skipping
-        anything that comes before the echo (scans still in flight, SCIP_NOTES 2.4)."""
+        anything that comes before the echo (scans still in flight, docs/SCIP.md 2.4)."""
         self.port.write(cmd + b"\n")
         while True:
             line = self._readline()
@@ -214,9 +214,9 @@ class ScipClient:
         return raw[:-1]
 
     def start(self, rate_hz: float | None = None, *, switch_scip20: bool = False) -> Geometry:
-        """Empty line, QT, PP, MD (SCIP_NOTES 6.1's sequence); returns the geometry.
+        """Empty line, QT, PP, MD (docs/SCIP.md 6.1's sequence); returns the geometry.
 
-        `switch_scip20` first sends `SCIP2.0` (a URG-04LX may start in SCIP 1.1; SCIP_NOTES 2.1:
+        `switch_scip20` first sends `SCIP2.0` (a URG-04LX may start in SCIP 1.1; docs/SCIP.md 2.1:
         status `0` when it switches, `0Ee` when it already speaks 2.0; both are fine).
         MD covers AMIN..AMAX with cluster 1 and count 0 (unlimited); its skip gives `rate_hz`
         as nearly as the motor speed allows (SCAN rpm / 60 / (skip + 1), skip 0-9).

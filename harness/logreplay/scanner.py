@@ -16,7 +16,7 @@ from harness.logs import LaserLog, LogError
 # The recorded beams may sit this far (a fraction of one step) from the emulated steps, at
 # the far end of the sweep, before the geometry counts as one a SCIP device cannot express.
 MAX_STEP_SLIP = 0.25
-# A SCIP distance is 3 characters of 6 bits (SCIP_NOTES 1.3): mm up to 2**18 - 1.
+# A SCIP distance is 3 characters of 6 bits (docs/SCIP.md 1.3): mm up to 2**18 - 1.
 SCIP_MAX_MM = 262143
 # Error codes (1..19) lie below DMIN, so DMIN must stay above them whatever the log says.
 MIN_DMIN_MM = 20

@@ -1,4 +1,4 @@
-//! One frame of localization (DESIGN.md section 5 steps 1-7) on synthetic 1081-beam office
+//! One frame of localization (docs/METHOD.md section 5 steps 1-7) on synthetic 1081-beam office
 //! scans of a UTM-30LX. Target: under 100 microseconds per frame. Prints the median of a plain
 //! timing loop first, then hands over to criterion.
 

@@ -1,4 +1,4 @@
-//! Steps 5 and 6 (DESIGN.md section 5): association of this frame's features with the
+//! Steps 5 and 6 (docs/METHOD.md section 5): association of this frame's features with the
 //! reference frame's (the previous frame, or the keyframe).
 //!
 //! Both frames are rotated into map orientation by their headings but not translated: each is

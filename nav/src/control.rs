@@ -1,4 +1,4 @@
-//! RPT outer loop (DESIGN.md section 5 step 9), in its stable form.
+//! RPT outer loop (docs/METHOD.md section 5 step 9), in its stable form.
 //!
 //! Horizontal, per axis, plant `p'' = u`:
 //! `u = Ki*int(pr - p) + Kp*(pr - p) + Kd*(vr - v) + ar`, `Ki = ki*w^2/e^3`,

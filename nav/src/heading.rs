@@ -1,4 +1,4 @@
-//! Step 4 (DESIGN.md section 5): rotation tracking on the alpha grid.
+//! Step 4 (docs/METHOD.md section 5): rotation tracking on the alpha grid.
 //!
 //! Every wall's direction is a multiple of alpha in the map. A line seen at body direction `b`
 //! from a vehicle at heading `psi` lies at map direction `psi + b`, so its residual

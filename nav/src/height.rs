@@ -1,4 +1,4 @@
-//! Step 8 (DESIGN.md section 5): height from the vertical scanner.
+//! Step 8 (docs/METHOD.md section 5): height from the vertical scanner.
 //!
 //! The scan plane is the body x-z plane (CONTRACT.md mount rpy (90, 90, 0): beam theta points
 //! along (sin t, 0, -cos t)). Points go through the mount into the body frame and through roll

@@ -1,4 +1,4 @@
-//! Step 3 (DESIGN.md section 5): orthogonal least-squares lines in Hesse form
+//! Step 3 (docs/METHOD.md section 5): orthogonal least-squares lines in Hesse form
 //! `x cos(a) + y sin(a) = d`, `d >= 0` (fitted in `line_fit`, re-exported here as the step's
 //! output); segment end points as point features; corners at the
 //! intersection of adjacent segments meeting near a multiple of alpha; occlusion flags on end

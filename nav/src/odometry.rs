@@ -1,4 +1,4 @@
-//! Step 7 (DESIGN.md section 5): position tracking by weighted least squares.
+//! Step 7 (docs/METHOD.md section 5): position tracking by weighted least squares.
 //!
 //! Unknown: the displacement `t` of the vehicle from the reference frame, in map axes. A point
 //! pair says `t = q - p` (two rows), a line pair `n . t = delta` (one row along its normal).

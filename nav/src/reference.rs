@@ -1,4 +1,4 @@
-//! Step 10 (DESIGN.md section 5): waypoints to a smooth reference with position, velocity and
+//! Step 10 (docs/METHOD.md section 5): waypoints to a smooth reference with position, velocity and
 //! acceleration, all three of which the RPT controller uses.
 //!
 //! Each leg is a straight line with a trapezoidal speed profile (accelerate at `a_max`, cruise at

@@ -1,6 +1,6 @@
 //! SCIP scan geometry and raw scans. Step i lies at (i - afrt) * 2*pi / ares, counter-clockwise
 //! seen from the sensor's top, 0 = sensor front.
-//! Step 1 of the method (DESIGN.md section 5): raw ranges to points, with the airframe's tilt
+//! Step 1 of the method (docs/METHOD.md section 5): raw ranges to points, with the airframe's tilt
 //! taken out so a wall stays a line at its true horizontal distance.
 
 use crate::config::Mount;

@@ -1,4 +1,4 @@
-//! Step 2 (DESIGN.md section 5): break the ordered points at range jumps, split each cluster
+//! Step 2 (docs/METHOD.md section 5): break the ordered points at range jumps, split each cluster
 //! recursively at the point farthest from its chord, merge adjacent collinear segments, drop
 //! the ones with too few points or too short. Output: fitted lines in scan order.
 

@@ -1,4 +1,4 @@
-//! The localizer end to end on synthetic scans of an office (DESIGN.md section 5 steps 1-8):
+//! The localizer end to end on synthetic scans of an office (docs/METHOD.md section 5 steps 1-8):
 //! heading and displacement recovered over a sequence of poses, in the contract's map frame.
 
 use orthonav::config::{Config, TranslationMode};

@@ -1,4 +1,4 @@
-//! No gyro (DESIGN.md section 5 step 4): a 180-degree, 361-beam scanner at 4 Hz (a SICK LMS as
+//! No gyro (docs/METHOD.md section 5 step 4): a 180-degree, 361-beam scanner at 4 Hz (a SICK LMS as
 //! in public office logs), turns of up to 20 degrees between scans, the autopilot reporting no
 //! yaw rate at all (`yaw_rate: None`). The paper's limit is alpha/2 = 45 degrees per scan, so
 //! the heading must hold without an alias and the position stay bounded.

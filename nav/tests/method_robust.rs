@@ -1,4 +1,4 @@
-//! Bad input never crashes the method or poisons its state (DESIGN.md section 9): arbitrary
+//! Bad input never crashes the method or poisons its state (docs/METHOD.md section 9): arbitrary
 //! ranges, layouts, timestamps and attitudes in, finite estimates out.
 
 use orthonav::config::Config;

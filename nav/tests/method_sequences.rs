@@ -1,4 +1,4 @@
-//! Longer synthetic sequences (DESIGN.md section 5 steps 4 and 7): keyframes against drift,
+//! Longer synthetic sequences (docs/METHOD.md section 5 steps 4 and 7): keyframes against drift,
 //! a corridor's unobserved axis, the alpha/2 rotation limit and the gyro prediction.
 
 use orthonav::config::Config;

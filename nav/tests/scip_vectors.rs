@@ -1,5 +1,5 @@
 //! The repository's SCIP exchange vectors (tests/vectors/*.txt, the real device replies of
-//! SCIP_NOTES section 3) through the navigator's stream parser: every reply frames with a
+//! docs/SCIP.md section 3) through the navigator's stream parser: every reply frames with a
 //! verified status sum, nothing is dropped, and the PP replies give the models' geometry.
 
 use orthonav::scip::{parse_pp, Event, StreamParser};

@@ -1,7 +1,7 @@
 """The peers' own pieces on plain data: the SCIP scan parser, the scan geometry, the link string.
 
 Scan bytes are made with the emulator's codec (the peer's client shares no code with it), so the
-parser is checked against the same framing the device sends: SCIP_NOTES 1.2 and 2.12.
+parser is checked against the same framing the device sends: docs/SCIP.md 1.2 and 2.12.
 """
 
 from __future__ import annotations
@@ -48,7 +48,7 @@ def parse(data: bytes, chunk: int | None = None) -> tuple[list, ScanParser]:
 
 
 def test_checksum_matches_the_notes():
-    # SCIP_NOTES 1.2: "00P", "99b"; PP lines sum the text before ';'.
+    # docs/SCIP.md 1.2: "00P", "99b"; PP lines sum the text before ';'.
     assert checksum(b"00") == ord("P") and checksum(b"99") == ord("b")
     assert checksum(b"DMIN:23") == ord("7") and checksum(b"AFRT:540") == ord("0")
 

@@ -1,6 +1,6 @@
 """Shared test machinery: the stub's loop in a thread, a pymavlink peer, a hang-proof MAVSDK runner.
 
-MAVSDK 4.1.0 can block a C++ call forever (`failure.inject` while disconnected, MAVLINK_NOTES
+MAVSDK 4.1.0 can block a C++ call forever (`failure.inject` while disconnected, docs/MAVLINK.md
 4.7), and `asyncio.run` would then wait for that executor thread at shutdown. So every MAVSDK
 coroutine runs on a private loop whose executor threads are daemons, under one `wait_for`; a
 stuck call fails its test instead of hanging the suite.

@@ -1,5 +1,5 @@
 """Helpers for the SCIP tests: a device loop in a background thread, a pyserial client that
-reads whole replies and checks their framing (SCIP_NOTES 1.1, 1.2), and an offline device."""
+reads whole replies and checks their framing (docs/SCIP.md 1.1, 1.2), and an offline device."""
 
 from __future__ import annotations
 

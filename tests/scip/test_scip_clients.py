@@ -1,4 +1,4 @@
-"""Real clients' startup sequences through a real pty, as SCIP_NOTES section 6 describes them.
+"""Real clients' startup sequences through a real pty, as docs/SCIP.md section 6 describes them.
 
 The device runs in its faithful mode (replies on scan boundaries) with its loop in real time in
 a background thread; the client side is pyserial with each client's own timeouts.
@@ -15,7 +15,7 @@ URG_CONNECT_TIMEOUT = 0.14  # urg_library: 140 ms per character while connecting
 
 
 class UrgLibrary:
-    """What urg_library 1.2.7 sends and checks (SCIP_NOTES 6.1), with data sums enforced as
+    """What urg_library 1.2.7 sends and checks (docs/SCIP.md 6.1), with data sums enforced as
     urg_node2 does."""
 
     def __init__(self, c) -> None:
@@ -118,7 +118,7 @@ def test_urg_library_startup_and_counted_stream(scip, client, model, first):
     expected = [b"", b"QT", b"PP", cmd, b"QT"]
     if model == "URG-04LX":
         expected.insert(2, b"SCIP2.0")
-    assert urg.sent == expected  # the traffic SCIP_NOTES 6.1 observed
+    assert urg.sent == expected  # the traffic docs/SCIP.md 6.1 observed
     runner.wait_for(lambda: not dev.streaming and not dev.laser_on)
 
 
@@ -135,7 +135,7 @@ def test_urg_library_recovers_from_time_adjust_mode(scip, client):
 def test_urg_node_switch_with_trailing_nul(scip, client, model):
     dev, runner = scip(model, instant=False)
     c = client(dev.port.path)
-    c.send(b"SCIP2.0\n\0")  # urg_node's setToSCIP2 writes these 9 bytes (SCIP_NOTES 6.2)
+    c.send(b"SCIP2.0\n\0")  # urg_node's setToSCIP2 writes these 9 bytes (docs/SCIP.md 6.2)
     assert c.read_line() == b"SCIP2.0"
     c.read_message()  # the rest: "0" (switched) or "0Ee" (already SCIP 2.0)
     assert dev.scip_version == "2.0"
@@ -144,7 +144,7 @@ def test_urg_node_switch_with_trailing_nul(scip, client, model):
 
 
 class HokuyoNode:
-    """ROS1 hokuyo_node's sendCmd (SCIP_NOTES 6.3): skip to the echo, check the status sum,
+    """ROS1 hokuyo_node's sendCmd (docs/SCIP.md 6.3): skip to the echo, check the status sum,
     leave the trailing empty line for the next read to skip."""
 
     def __init__(self, c) -> None:
@@ -229,7 +229,7 @@ AIST_KEYS = {
 
 
 def test_hokuyoaist_startup_from_scip11(scip, client):
-    # hokuyoaist (SCIP_NOTES 6.4): VV; on failure V, FIRM major >= 3, SCIP2.0, skip a line;
+    # hokuyoaist (docs/SCIP.md 6.4): VV; on failure V, FIRM major >= 3, SCIP2.0, skip a line;
     # then VV, PP, II parsed strictly (unknown keys throw), SCSP/SBPS/TIME in its formats.
     dev, _ = scip("URG-04LX", instant=False)
     c = client(dev.port.path)

@@ -1,4 +1,4 @@
-"""The wire format against the worked examples and real captured bytes of SCIP_NOTES 1 and 2."""
+"""The wire format against the worked examples and real captured bytes of docs/SCIP.md 1 and 2."""
 
 import numpy as np
 import pytest
@@ -10,7 +10,7 @@ from emulators.scip import codec
 
 @pytest.mark.parametrize(
     ("value", "chars", "text"),
-    [(1234, 2, b"CB"), (5432, 3, b"1Dh"), (16_000_000, 4, b"m2@0")],  # SCIP_NOTES 1.3
+    [(1234, 2, b"CB"), (5432, 3, b"1Dh"), (16_000_000, 4, b"m2@0")],  # docs/SCIP.md 1.3
 )
 def test_worked_encoding_examples(value, chars, text):
     assert codec.encode(value, chars) == text
@@ -27,10 +27,10 @@ def test_captured_timestamps(text, ms):
 
 
 def test_captured_timestamp_line_sum():
-    assert codec.timestamp_line(3_292_603) == b"<SfkP"  # UXM TM1 reply (SCIP_NOTES 2.6)
+    assert codec.timestamp_line(3_292_603) == b"<SfkP"  # UXM TM1 reply (docs/SCIP.md 2.6)
 
 
-# Every status line of SCIP_NOTES 1.2, as listed there.
+# Every status line of docs/SCIP.md 1.2, as listed there.
 STATUS_TABLE = "00P 99b 01Q 02R 03S 04T 05U 06V 07W 0Aa 0Bb 0Cc 0Dd 0Ee 0Ff 0Gg 0Hh 0Ii 0Ll 0Mm 10Q 98a"
 
 
@@ -42,7 +42,7 @@ def test_status_line_table(line):
 @pytest.mark.parametrize(
     "line",
     [
-        # URG-04LX GD data line and the UTM ME scan head (SCIP_NOTES 2.11, 2.12).
+        # URG-04LX GD data line and the UTM ME scan head (docs/SCIP.md 2.11, 2.12).
         b"06806806706105m05m05h05c05c05c05`05]05Z05W05W05U05S05O05S05P05P0_",
         b"00]0LA00`0Kd00a0L000b0KB00a0Kc00b0K@00h0KR00h0K^00h0Jm00h0KG00g07",
         b"Jn00f0Jo00g0K400f0J[00f0JJ00m0Je00m0J\\00i0J?00i0Ic00e0Io00d0Ii00[",

@@ -1,4 +1,4 @@
-"""Every error status of SCIP_NOTES 1.4 and 2 for malformed or out-of-range commands, and the
+"""Every error status of docs/SCIP.md 1.4 and 2 for malformed or out-of-range commands, and the
 device staying usable after each."""
 
 import pytest
@@ -11,7 +11,7 @@ from emulators.scip.codec import frame, parse_reply
 UTM, URG = "UTM-30LX", "URG-04LX"
 
 CASES = [
-    # generic (SCIP_NOTES 1.4)
+    # generic (docs/SCIP.md 1.4)
     (UTM, [], b"X", b"0F"),
     (UTM, [], b"XX", b"0E"),
     (UTM, [], b"SCIP2.0", b"0E"),

@@ -1,4 +1,4 @@
-"""Each fault hook, scheduled on simulated time (DESIGN section 6)."""
+"""Each fault hook, scheduled on simulated time (docs/METHOD.md section 6)."""
 
 import os
 

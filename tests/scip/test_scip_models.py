@@ -19,7 +19,7 @@ def test_named_models():
 
 
 def test_custom_model_from_a_pp_table(offline):
-    # The UXM-30LX-E's PP (SCIP_NOTES 3.5) on top of the UTM-30LX's behaviour.
+    # The UXM-30LX-E's PP (docs/SCIP.md 3.5) on top of the UTM-30LX's behaviour.
     pp = {"MODL": "UXM-30LX-E", "DMIN": "100", "DMAX": "100000", "ARES": "1440", "AMIN": "0",
           "AMAX": "760", "AFRT": "380", "SCAN": "1200"}
     m = ScannerModel.from_pp(pp, base=UTM_30LX)

@@ -1,4 +1,4 @@
-"""Byte-exact VV/PP/II replies of each model (SCIP_NOTES 3) and the SCIP 1.1 start (4)."""
+"""Byte-exact VV/PP/II replies of each model (docs/SCIP.md 3) and the SCIP 1.1 start (4)."""
 
 import pytest
 
@@ -81,7 +81,7 @@ def test_urg_replies_after_switching_to_scip2(offline):
 
 def test_ug01_replies(offline):
     o = offline("URG-04LX-UG01")
-    assert o.ask(b"SCIP2.0") == b"SCIP2.0\n0Ee\n\n"  # the real UG01's answer (SCIP_NOTES 1.4)
+    assert o.ask(b"SCIP2.0") == b"SCIP2.0\n0Ee\n\n"  # the real UG01's answer (docs/SCIP.md 1.4)
     assert o.ask(b"VV") == UG01_VV
     assert o.ask(b"PP") == UG01_PP
 

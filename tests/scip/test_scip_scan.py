@@ -1,5 +1,5 @@
 """Scan data: the full-range GD reply, beam times and angles, noise, error codes, clustering and
-the 2-character and intensity encodings (SCIP_NOTES 2.11, 2.12, 5)."""
+the 2-character and intensity encodings (docs/SCIP.md 2.11, 2.12, 5)."""
 
 import dataclasses
 
@@ -35,7 +35,7 @@ def test_full_range_urg_gd_reply_is_2134_bytes(offline):
     o.ask(b"BM")
     o.run(until=1.0)
     raw = o.ask(b"GD0044072501")
-    assert len(raw) == 2134  # SCIP_NOTES 2.11: confirmed by three independent sources
+    assert len(raw) == 2134  # docs/SCIP.md 2.11: confirmed by three independent sources
     lines = raw.split(b"\n")
     assert [len(x) for x in lines[:3]] == [12, 3, 5]
     assert [len(x) for x in lines[3:34]] == [65] * 31 and len(lines[34]) == 63
@@ -103,7 +103,7 @@ def test_urg_steps_outside_amin_amax_are_non_measurable(offline):
     o = offline(m, source=flat(1.0))
     o.ask(b"BM")
     o.run(until=0.3)
-    d = parse_reply(o.ask(b"GD0000076801")).data(3)  # Player's fixed range (SCIP_NOTES 6.6)
+    d = parse_reply(o.ask(b"GD0000076801")).data(3)  # Player's fixed range (docs/SCIP.md 6.6)
     assert len(d) == 769
     assert set(d[:44]) == {19} and set(d[726:]) == {19} and set(d[44:726]) == {1000}
 

@@ -1,4 +1,4 @@
-"""MD/MS/ME streaming, reply timing and the 24-bit clock, on simulated time (SCIP_NOTES 2.12, 5).
+"""MD/MS/ME streaming, reply timing and the 24-bit clock, on simulated time (docs/SCIP.md 2.12, 5).
 
 These run without a pty or a wall clock: `Offline.run(until)` steps the device from event to
 event, so the times below are exact simulated instants.
@@ -21,7 +21,7 @@ def test_md_ack_then_counted_scans(offline):
     assert o.dev.streaming and o.dev.laser_on and o.dev.remaining_scans == 3
     got = messages(o.run(until=0.2))
     assert [t for t, _ in got] == pytest.approx([P_UTM, 2 * P_UTM, 3 * P_UTM])
-    # The echo carries the remaining scans, N-1 down to 00 (SCIP_NOTES 2.12, VERIFIED for N=1).
+    # The echo carries the remaining scans, N-1 down to 00 (docs/SCIP.md 2.12, VERIFIED for N=1).
     assert [r.echo for _, r in got] == [b"MD0000108001002", b"MD0000108001001", b"MD0000108001000"]
     assert {r.status for _, r in got} == {b"99"}
     assert [r.timestamp for _, r in got] == [0, 25, 50]  # the timer at each sweep's step 0
@@ -101,7 +101,7 @@ def test_rs_resets_the_timer(offline):
     o.ask(b"TM0")
     assert parse_reply(o.ask(b"TM1")).timestamp == 5000
     o.ask(b"RS")
-    assert o.dev.time_adjust  # RS does not leave TM mode (SCIP_NOTES 2.5)
+    assert o.dev.time_adjust  # RS does not leave TM mode (docs/SCIP.md 2.5)
     o.run(until=5.5)
     assert parse_reply(o.ask(b"TM1")).timestamp == 500
 
@@ -120,7 +120,7 @@ def test_me_sends_distance_and_intensity(offline):
     (_, raw), = o.run(until=0.1)
     r = parse_reply(raw)
     assert r.echo == b"ME0000108001000" and len(r.data(3)) == 2 * 1081
-    assert len(r.lines) == 1 + 102  # 6486 characters = 101 x 64 + 22 (SCIP_NOTES 2.12)
+    assert len(r.lines) == 1 + 102  # 6486 characters = 101 x 64 + 22 (docs/SCIP.md 2.12)
 
 
 def test_new_md_replaces_the_stream(offline):
@@ -161,7 +161,7 @@ def test_ii_time_is_the_scan_clock(offline):
     last = messages(o.run(until=0.06))[-1][1].timestamp  # the sweep from 25 ms to 50 ms
     o.run(until=0.0625)
     ii = o.ask(b"II").decode()
-    assert int(ii.split("TIME:")[1][:6], 16) - last == 37  # 62 ms - 25 ms (SCIP_NOTES 3.4)
+    assert int(ii.split("TIME:")[1][:6], 16) - last == 37  # 62 ms - 25 ms (docs/SCIP.md 3.4)
 
 
 def test_hook_sees_the_revolution_just_written(offline):

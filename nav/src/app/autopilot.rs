@@ -1,4 +1,4 @@
-//! The autopilot link: MAVLink 2 over a serial port, PX4 semantics (MAVLINK_NOTES sections 1, 4).
+//! The autopilot link: MAVLink 2 over a serial port, PX4 semantics (docs/MAVLINK.md sections 1, 4).
 //!
 //! Reads ATTITUDE (and HIGHRES_IMU's gyro if present), HEARTBEAT (PX4 main mode in
 //! `(custom_mode >> 16) & 0xff`, armed in base_mode bit 128), EXTENDED_SYS_STATE, COMMAND_ACK and

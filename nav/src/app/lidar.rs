@@ -1,6 +1,6 @@
 //! One Hokuyo scanner on a serial path: handshake, continuous scans, reconnection.
 //!
-//! Handshake (SCIP_NOTES 6.1, 8): an empty line (clears a half-sent command), `SCIP2.0` (a
+//! Handshake (docs/SCIP.md 6.1, 8): an empty line (clears a half-sent command), `SCIP2.0` (a
 //! URG-04LX starts in SCIP 1.1; a SCIP 2.0 sensor answers 0E, harmless), `QT` (stops a stream
 //! left running), then `PP` for the geometry, never assumed per model, then `MD` over the whole
 //! measurable range with the scan interval that gives the requested rate, cluster 1, count 00

@@ -5,7 +5,7 @@
 pub const MAV_CMD_DO_SET_MODE: u16 = 176;
 pub const MAV_CMD_COMPONENT_ARM_DISARM: u16 = 400;
 pub const MAV_CMD_NAV_LAND: u16 = 21;
-/// PX4 main mode OFFBOARD in `(custom_mode >> 16) & 0xff` (MAVLINK_NOTES section 1).
+/// PX4 main mode OFFBOARD in `(custom_mode >> 16) & 0xff` (docs/MAVLINK.md section 1).
 pub const PX4_MAIN_MODE_OFFBOARD: u8 = 6;
 /// MAV_RESULT_ACCEPTED.
 pub const MAV_RESULT_ACCEPTED: u8 = 0;

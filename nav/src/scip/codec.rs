@@ -1,7 +1,7 @@
 //! SCIP character encodings, the line checksum, and the host's commands.
 //!
-//! Each character carries 6 bits as value + 0x30, most significant first (SCIP_NOTES 1.3); the
-//! checksum of a line is `(sum of its bytes) & 0x3f` + 0x30 (SCIP_NOTES 1.2).
+//! Each character carries 6 bits as value + 0x30, most significant first (docs/SCIP.md 1.3); the
+//! checksum of a line is `(sum of its bytes) & 0x3f` + 0x30 (docs/SCIP.md 1.2).
 
 use std::fmt;
 
@@ -112,7 +112,7 @@ impl Encoding {
     }
 }
 
-/// A host-to-sensor command (SCIP_NOTES section 2).
+/// A host-to-sensor command (docs/SCIP.md section 2).
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum Command {
     /// Switch a SCIP 1.1 sensor (URG-04LX) to SCIP 2.0.
@@ -220,7 +220,7 @@ impl Command {
 }
 
 /// The device's reply to a data command: echo, status + sum, timestamp + sum, the values cut
-/// into 64-character lines each with its sum, and the empty line (SCIP_NOTES 2.11, 2.12).
+/// into 64-character lines each with its sum, and the empty line (docs/SCIP.md 2.11, 2.12).
 /// `values` are steps' distances (and intensities interleaved for `E`).
 pub fn encode_data_message(
     echo: &str,
@@ -264,7 +264,7 @@ mod tests {
         assert_eq!(decode(b"CB"), Some(1234));
         assert_eq!(decode(b"1Dh"), Some(5432));
         assert_eq!(decode(b"m2@0"), Some(16_000_000));
-        // The real UTM-30LX scan timestamp of the capture (SCIP_NOTES 2.12).
+        // The real UTM-30LX scan timestamp of the capture (docs/SCIP.md 2.12).
         assert_eq!(decode(b"BI9Y"), Some(4_821_609));
         assert_eq!(decode(b"0p"), None);
     }

@@ -7,7 +7,7 @@
 //! - [`stream`]: an incremental parser fed arbitrary byte chunks from a serial port; it checks
 //!   every checksum, drops bad or torn messages and resynchronizes at the next echo line.
 //!
-//! Facts and their sources: `/work/shared/SCIP_NOTES.md` (sections 1, 2.12, 3, 5).
+//! Facts and their sources: `docs/SCIP.md` (sections 1, 2.12, 3, 5).
 //!
 //! [`ScanGeometry`]: crate::scan::ScanGeometry
 //! [`Scan`]: crate::scan::Scan

@@ -1,6 +1,6 @@
 //! One framed SCIP reply and what it carries: a PP geometry or a scan.
 //!
-//! Framing (SCIP_NOTES 1.1): echo line, status line (2 characters + sum, or 1 character from a
+//! Framing (docs/SCIP.md 1.1): echo line, status line (2 characters + sum, or 1 character from a
 //! SCIP 1.1 sensor), payload lines each ending in its sum, then an empty line. The empty line is
 //! consumed by the stream parser; a [`Reply`] holds the lines before it, without their LFs.
 
@@ -150,7 +150,7 @@ impl Reply {
         }
         let steps = end - start + 1;
         let count = data.len() / chunk;
-        // Devices disagree whether a partial last cluster is sent (SCIP_NOTES 2.12): accept both.
+        // Devices disagree whether a partial last cluster is sent (docs/SCIP.md 2.12): accept both.
         let (floor, ceil) = (steps / cluster, steps.div_ceil(cluster));
         if count != floor as usize && count != ceil as usize {
             return Err(ScipError::Malformed(
@@ -174,7 +174,7 @@ impl Reply {
     }
 }
 
-/// The geometry from a PP reply (SCIP_NOTES 2.2, 3): DMIN, DMAX, ARES, AMIN, AMAX, AFRT, SCAN.
+/// The geometry from a PP reply (docs/SCIP.md 2.2, 3): DMIN, DMAX, ARES, AMIN, AMAX, AFRT, SCAN.
 /// Every line's checksum is checked, over the text before `;` (the device's rule); a sum that
 /// includes the `;` is also accepted, as Hokuyo's own library does.
 pub fn parse_pp(reply: &Reply) -> Result<ScanGeometry, ScipError> {

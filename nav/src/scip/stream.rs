@@ -9,7 +9,7 @@
 use super::reply::{looks_like_echo, parse_status, Reply};
 use crate::scan::Scan;
 
-/// Longest line kept; real lines are at most 71 characters (SCIP_NOTES 8.6).
+/// Longest line kept; real lines are at most 71 characters (docs/SCIP.md 8.6).
 const MAX_LINE: usize = 128;
 /// Most lines kept for one message; an ME scan of a UTM-30LX has 105.
 const MAX_LINES: usize = 256;
