@@ -1,4 +1,4 @@
-//! The autopilot's messages as the navigator reads them (MAVLINK_NOTES sections 1, 4): MAVLink 2
+//! The autopilot's messages as the navigator reads them (docs/MAVLINK.md sections 1, 4): MAVLink 2
 //! bytes in, in chunks of any size, the newest status, attitude and boot time out. Pure (no
 //! I/O) so every byte sequence can be fed to it in tests; lines worth logging come back as text.
 

@@ -5,7 +5,7 @@
 
 use serde::Deserialize;
 
-/// Which matches drive translation (DESIGN.md section 5 step 7; the paper's figures 4-6).
+/// Which matches drive translation (docs/METHOD.md section 5 step 7; the paper's figures 4-6).
 #[derive(Debug, Clone, Copy, Deserialize, PartialEq, Eq)]
 #[serde(rename_all = "lowercase")]
 pub enum TranslationMode {
@@ -17,7 +17,7 @@ pub enum TranslationMode {
     Both,
 }
 
-/// How lines vote on heading (DESIGN.md section 5 step 4).
+/// How lines vote on heading (docs/METHOD.md section 5 step 4).
 #[derive(Debug, Clone, Copy, Deserialize, PartialEq, Eq)]
 #[serde(rename_all = "lowercase")]
 pub enum HeadingWeight {
@@ -30,7 +30,7 @@ pub enum HeadingWeight {
     Fit,
 }
 
-/// Where the yaw rate comes from (DESIGN.md section 5 step 4).
+/// Where the yaw rate comes from (docs/METHOD.md section 5 step 4).
 #[derive(Debug, Clone, Copy, Deserialize, PartialEq, Eq)]
 #[serde(rename_all = "lowercase")]
 pub enum GyroSource {

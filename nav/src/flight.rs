@@ -1,4 +1,4 @@
-//! Mission sequencing as a pure state machine (DESIGN.md section 5 step 10).
+//! Mission sequencing as a pure state machine (docs/METHOD.md section 5 step 10).
 //!
 //! WaitEstimate -> StreamSetpoints -> RequestOffboard -> Arm -> Takeoff -> Fly -> Land -> Disarm
 //! -> Done. Time is the scan timeline (seconds) given with every step, never the wall clock, so a

@@ -1,6 +1,6 @@
 //! One frame of localization: scan -> points -> segments -> lines/features -> heading ->
 //! association -> position; vertical scan -> height.
-//! Map frame (DESIGN.md section 4): origin at the start position on the floor, x along the alpha-grid
+//! Map frame (docs/METHOD.md section 4): origin at the start position on the floor, x along the alpha-grid
 //! wall direction nearest to the initial heading, y to its left, z up, yaw counter-clockwise.
 //! The binary converts to NED (x, -y, -z, -yaw) at the MAVLink boundary.
 //!

@@ -134,7 +134,7 @@ impl Localizer {
         ]
     }
 
-    /// Keyframe policy (DESIGN.md step 7, beyond the paper): keep the reference while it still
+    /// Keyframe policy (docs/METHOD.md step 7, beyond the paper): keep the reference while it still
     /// matches well and the vehicle is near it, so per-frame errors do not add up. A frame with
     /// nothing usable never becomes the reference (the next frame would have nothing to match),
     /// and too few matches only replace it when this frame offers more (a corridor's two walls
