@@ -43,6 +43,9 @@ pub struct AutopilotInput {
     pub boot_time_s: Option<f64>,
     /// An ATTITUDE arrived since `take_fresh_boot_time` was last called.
     boot_time_fresh: bool,
+    /// Every attitude since `take_attitude_log`, with its boot time in seconds (oldest first,
+    /// at most `ATTITUDE_LOG_MAX`): what dead reckoning through a scanner gap integrates.
+    attitude_log: VecDeque<(f64, Attitude)>,
     highres_gyro_z: Option<f64>,
     /// What SYS_STATUS said of the 3-D gyro: None before the first one.
     gyro: Option<GyroStatus>,
@@ -58,6 +61,9 @@ pub enum GyroStatus {
     Unusable,
 }
 
+/// Attitude samples kept between two takes: ten seconds of ATTITUDE at 100 Hz.
+const ATTITUDE_LOG_MAX: usize = 1000;
+
 /// MAV_SYS_STATUS_SENSOR_3D_GYRO.
 const SENSOR_3D_GYRO: u32 = 1;
 /// HIGHRES_IMU fields_updated: xgyro, ygyro, zgyro; zgyro alone is bit value 32.
@@ -71,6 +77,7 @@ impl Default for AutopilotInput {
             attitude: None,
             boot_time_s: None,
             boot_time_fresh: false,
+            attitude_log: VecDeque::new(),
             highres_gyro_z: None,
             gyro: None,
             last_mode: None,
@@ -128,6 +135,11 @@ impl AutopilotInput {
         self.boot_time_s.filter(|_| fresh)
     }
 
+    /// The attitudes received since the previous call, with their boot times (seconds).
+    pub fn take_attitude_log(&mut self) -> Vec<(f64, Attitude)> {
+        self.attitude_log.drain(..).collect()
+    }
+
     /// What SYS_STATUS said of the gyro (None before the first SYS_STATUS).
     pub fn gyro_status(&self) -> Option<GyroStatus> {
         self.gyro
@@ -182,11 +194,17 @@ impl AutopilotInput {
                 let yaw_rate = self
                     .highres_gyro_z
                     .or_else(|| self.measured_rate(f64::from(a.yawspeed)));
-                self.attitude = Some(Attitude {
+                let att = Attitude {
                     roll: f64::from(a.roll),
                     pitch: f64::from(a.pitch),
                     yaw_rate,
-                });
+                };
+                self.attitude = Some(att);
+                if self.attitude_log.len() >= ATTITUDE_LOG_MAX {
+                    self.attitude_log.pop_front();
+                }
+                self.attitude_log
+                    .push_back((f64::from(a.time_boot_ms) / 1000.0, att));
             }
             // Only a fresh zgyro (bit value 32 of fields_updated) is a rate; a NaN one is none.
             MavMessage::HIGHRES_IMU(imu) if imu.fields_updated.bits() & HIGHRES_ZGYRO != 0 => {

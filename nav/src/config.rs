@@ -173,9 +173,33 @@ pub struct Config {
     pub tilt_acceleration: bool,
     /// Linear drag of the airframe per unit mass, 1/s: acceleration = g tan(tilt) - drag * v.
     pub drag_per_s: f64,
-    /// A gap between scans longer than this counts as scanner loss: velocity and prediction
+    /// A gap between scans longer than this counts as scanner loss: the pose is dead-reckoned
+    /// through it on the attitude stream (`dead_reckon_max_s`), else velocity and prediction
     /// restart from rest, seconds.
     pub scanner_loss_timeout_s: f64,
+    /// Dead-reckon the pose through a scanner gap from the last velocity and the tilt-implied
+    /// acceleration of every attitude sample, and re-acquire around that prediction (beyond
+    /// the paper; off: the pose resumes from rest where the scans stopped).
+    pub dead_reckon: bool,
+    /// Gaps longer than this are not dead-reckoned: the pose restarts from rest, seconds.
+    pub dead_reckon_max_s: f64,
+    /// Growth of the dead-reckoned position's uncertainty: the acceleration model's error,
+    /// m/s^2 (the bound grows as half of it times the gap squared) ...
+    pub dead_reckon_accel_sigma_mps2: f64,
+    /// ... plus the error of the velocity at the gap's start times the gap, m/s.
+    pub dead_reckon_velocity_sigma_mps: f64,
+    /// After a gap, point and line gates widen by twice the uncertainty up to this, metres;
+    /// never beyond half the spacing of the reference's own features along an axis (a
+    /// repeated structure one period away must not fit).
+    pub reacquire_gate_max_m: f64,
+    /// A dead-reckoned pose more uncertain than this is no estimate to fly on, metres.
+    pub dead_reckon_max_sigma_m: f64,
+    /// While the scanner is silent, also send the dead-reckoned pose (within
+    /// `dead_reckon_max_sigma_m`) as VISION_POSITION_ESTIMATE, for an autopilot that declares
+    /// its position lost after half a second without vision (PX4's EKF2 dead-reckons on its
+    /// own for EKF2_NOAID_TOUT). Off: a lockstep harness reads what is sent during a gap only
+    /// after it, where a late pose does harm.
+    pub coast_vision: bool,
 
     // --- step 8: height ---
     /// Lines within this of horizontal may be floor, degrees.
@@ -221,6 +245,7 @@ pub struct Config {
 }
 
 impl Default for Config {
+    /// Long because it is the one table of defaults, a line per constant.
     fn default() -> Self {
         Config {
             alpha_deg: 90.0,
@@ -276,6 +301,13 @@ impl Default for Config {
             tilt_acceleration: true,
             drag_per_s: 0.3,
             scanner_loss_timeout_s: 0.5,
+            dead_reckon: true,
+            dead_reckon_max_s: 8.0,
+            dead_reckon_accel_sigma_mps2: 0.1,
+            dead_reckon_velocity_sigma_mps: 0.05,
+            reacquire_gate_max_m: 0.6,
+            dead_reckon_max_sigma_m: 0.5,
+            coast_vision: false,
             floor_max_tilt_deg: 8.0,
             floor_group_m: 0.10,
             floor_min_length_m: 0.2,
@@ -359,8 +391,19 @@ impl Config {
     }
 
     /// The keys that must not be negative, with their values.
-    fn non_negative_values(&self) -> [(&'static str, f64); 33] {
+    fn non_negative_values(&self) -> [(&'static str, f64); 38] {
         [
+            ("dead_reckon_max_s", self.dead_reckon_max_s),
+            (
+                "dead_reckon_accel_sigma_mps2",
+                self.dead_reckon_accel_sigma_mps2,
+            ),
+            (
+                "dead_reckon_velocity_sigma_mps",
+                self.dead_reckon_velocity_sigma_mps,
+            ),
+            ("reacquire_gate_max_m", self.reacquire_gate_max_m),
+            ("dead_reckon_max_sigma_m", self.dead_reckon_max_sigma_m),
             ("dmin_m", self.dmin_m),
             ("jump_base_m", self.jump_base_m),
             ("jump_per_m", self.jump_per_m),

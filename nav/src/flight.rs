@@ -136,6 +136,11 @@ pub struct Flight<G: Guidance> {
     land_ref: RefPoint,
     low_since: Option<f64>,
     failure: Option<String>,
+    /// The localizer's dead-reckoned estimate while the horizontal scanner is silent: Hold
+    /// and Land brake on it (beyond the paper); never a usable estimate.
+    coast: Option<Estimate>,
+    /// The height Hold keeps, from the last estimate before it.
+    hold_z: f64,
 }
 
 impl<G: Guidance> Flight<G> {
@@ -162,6 +167,8 @@ impl<G: Guidance> Flight<G> {
             land_ref: RefPoint::default(),
             low_since: None,
             failure: None,
+            coast: None,
+            hold_z: 0.0,
         }
     }
 
@@ -201,7 +208,7 @@ impl<G: Guidance> Flight<G> {
             }
             Phase::Takeoff => self.takeoff(t, dt, estimate.copied(), &mut out),
             Phase::Fly => self.fly(t, dt, estimate.copied(), &mut out),
-            Phase::Hold => self.hold(t, good, &mut out),
+            Phase::Hold => self.hold(t, dt, estimate.copied(), good, &mut out),
             Phase::Land => self.land(t, dt, estimate.copied(), ap, &mut out),
             Phase::Disarm => self.disarm(t, ap, &mut out),
             Phase::Done | Phase::Failed => {}
@@ -275,6 +282,9 @@ impl<G: Guidance> Flight<G> {
             && t - self.last_estimate_t > self.cfg.lost_hold_s
         {
             self.held = Some((self.phase, self.phase_since, self.last_estimate_t));
+            self.hold_z = self
+                .last_estimate
+                .map_or(self.mission.takeoff_height_m, |e| e.z);
             self.steady = 0;
             self.enter(Phase::Hold, t);
             out.report = Some(format!(
@@ -282,6 +292,12 @@ impl<G: Guidance> Flight<G> {
                 t - self.last_estimate_t
             ));
         }
+    }
+
+    /// The dead-reckoned estimate for the steps while the horizontal scanner is silent
+    /// (`None` with every frame, or when its uncertainty is past flying on).
+    pub fn set_coast(&mut self, coast: Option<Estimate>) {
+        self.coast = coast;
     }
 
     /// Tell whether the vertical scanner is delivering scans (the caller knows, the estimate

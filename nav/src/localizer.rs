@@ -12,6 +12,7 @@
 //! height is known (`floor_clearance_m`); point features must sit on grid lines (always);
 //! association runs against a keyframe (`keyframes`, off = the paper's frame to frame).
 
+mod coast;
 mod position;
 mod rotation;
 
@@ -110,6 +111,11 @@ pub struct Localizer {
     ceiling: Option<f64>,
     last_vertical_t: Option<f64>,
     est: Estimate,
+    /// The pose dead-reckoned since the last frame (`propagate`).
+    coast: Option<coast::Coast>,
+    /// Uncertainty of the dead-reckoned pose the next frame starts from after a gap, metres
+    /// (0: no gap, the normal gates).
+    reacquire_sigma: f64,
 }
 
 impl Localizer {
@@ -158,14 +164,16 @@ impl Localizer {
             ceiling: None,
             last_vertical_t: None,
             est: Estimate::default(),
+            coast: None,
+            reacquire_sigma: 0.0,
         }
     }
 
     /// Process one horizontal scan with the attitude matched to its time; returns the estimate.
     pub fn process_horizontal(&mut self, scan: &Scan, att: Attitude) -> Estimate {
         let t = scan.timestamp_s;
-        let dt = self.frame_interval(t);
         let att = level_if_unknown(att);
+        let dt = self.frame_interval(t, att);
         // Steps 1-3.
         let proj = self.projection(att);
         self.extract_features(scan, &proj);
@@ -186,11 +194,14 @@ impl Localizer {
     }
 
     /// Seconds since the previous horizontal frame, 0 when there is none to extrapolate from.
-    fn frame_interval(&mut self, t: f64) -> f64 {
-        // A gap longer than the scanner-loss timeout (or time going backwards after a
-        // re-enumeration) voids the velocity: predict from rest rather than extrapolate.
-        let dt = match self.last_t {
+    fn frame_interval(&mut self, t: f64, att: Attitude) -> f64 {
+        // A gap longer than the scanner-loss timeout is dead-reckoned on the attitude stream
+        // (beyond the paper): the frame predicts from there. Beyond that bound (or with time
+        // going backwards after a re-enumeration) the velocity is void: predict from rest.
+        let last_t = self.last_t;
+        let dt = match last_t {
             Some(last) if t > last && t - last <= self.cfg.scanner_loss_timeout_s => t - last,
+            Some(last) if t > last && self.resume_from_gap(t, att) => 0.0,
             _ => {
                 self.vel = [0.0; 2];
                 0.0

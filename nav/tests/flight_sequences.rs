@@ -326,3 +326,59 @@ fn disarm_in_flight_is_a_failure() {
     assert_eq!(o.phase, Phase::Failed);
     assert!(o.report.unwrap().contains("disarmed"));
 }
+
+#[test]
+fn hold_brakes_on_the_dead_reckoned_estimate_while_the_scanner_is_silent() {
+    // A guidance that damps velocity, as the RPT does on a reference at rest.
+    struct Damping;
+    impl Guidance for Damping {
+        fn control(&mut self, _dt: f64, r: &RefPoint, p: [f64; 3], v: [f64; 3]) -> Command {
+            Command {
+                ax: (r.p[0] - p[0]) - 2.0 * v[0],
+                ay: (r.p[1] - p[1]) - 2.0 * v[1],
+                vz: r.p[2] - p[2],
+                yaw: r.yaw,
+            }
+        }
+        fn reset(&mut self) {}
+        fn plan(&mut self, _s: [f64; 3], _y: f64, _w: &[Waypoint]) {}
+        fn reference(&self, _t: f64) -> RefPoint {
+            RefPoint::default()
+        }
+        fn duration(&self) -> f64 {
+            100.0
+        }
+    }
+    let mut px4 = FakePx4::new();
+    let mut f = Flight::new(FlightConfig::default(), mission(), Damping);
+    let mut t = 0.0;
+    while f.phase() != Phase::Takeoff {
+        let o = f.step(t, Some(&est(0.0)), &px4.status);
+        px4.apply(o.command);
+        t += 0.025;
+    }
+    for _ in 0..5 {
+        f.step(t, Some(&est(0.5)), &px4.status);
+        t += 0.025;
+    }
+    // Silent scanner, the vehicle coasting forward at 1 m/s by dead reckoning.
+    let coasting = |x: f64| Estimate {
+        x,
+        vx: 1.0,
+        z: 0.5,
+        ..Default::default()
+    };
+    let mut last = None;
+    for k in 0..10 {
+        f.set_coast(Some(coasting(k as f64 * 0.1)));
+        last = Some(f.step(t, None, &px4.status));
+        t += 0.1;
+    }
+    let o = last.unwrap();
+    assert_eq!(f.phase(), Phase::Hold);
+    assert!(o.setpoint.ax < -1.0, "brakes: {:?}", o.setpoint);
+    // Without one (beyond its bound) Hold commands a level attitude, as before.
+    f.set_coast(None);
+    let o = f.step(t, None, &px4.status);
+    assert_eq!((o.setpoint.ax, o.setpoint.ay), (0.0, 0.0));
+}

@@ -126,9 +126,28 @@ impl<G: Guidance> Flight<G> {
         }
     }
 
-    pub(super) fn hold(&mut self, t: f64, good: Option<Estimate>, out: &mut FlightOutput) {
+    pub(super) fn hold(
+        &mut self,
+        t: f64,
+        dt: f64,
+        estimate: Option<Estimate>,
+        good: Option<Estimate>,
+        out: &mut FlightOutput,
+    ) {
         if let Some(e) = self.last_estimate {
             out.setpoint.yaw = e.yaw;
+        }
+        // Brake to a hover where the vehicle is, on the frame's estimate or, while the
+        // scanner is silent, the dead-reckoned one (beyond the paper: level attitude alone
+        // lets a vehicle at cruise speed coast on).
+        if let Some(e) = estimate.or(self.coast) {
+            let r = RefPoint {
+                p: [e.x, e.y, self.hold_z],
+                v: [0.0; 3],
+                a: [0.0; 3],
+                yaw: out.setpoint.yaw,
+            };
+            out.setpoint = self.control(dt, &r, &e);
         }
         self.steady = if good.is_some() { self.steady + 1 } else { 0 };
         if let (Some((phase, since, lost_at)), true) =
@@ -254,6 +273,15 @@ impl<G: Guidance> Flight<G> {
         if let Some(e) = est {
             let r = RefPoint {
                 p: [self.land_ref.p[0], self.land_ref.p[1], e.z],
+                v: [0.0, 0.0, descend],
+                a: [0.0; 3],
+                yaw: self.land_ref.yaw,
+            };
+            out.setpoint = self.control(dt, &r, &e);
+        } else if let Some(e) = self.coast {
+            // The scanner is silent: brake where the dead reckoning says the vehicle is.
+            let r = RefPoint {
+                p: [e.x, e.y, e.z],
                 v: [0.0, 0.0, descend],
                 a: [0.0; 3],
                 yaw: self.land_ref.yaw,

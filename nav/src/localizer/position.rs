@@ -2,6 +2,7 @@
 //! the reference frame, solve, filter the velocity; then the keyframe policy.
 
 use super::{Attitude, Localizer};
+use crate::association::Gates;
 use crate::config::TranslationMode;
 use crate::modop::wrap_pi;
 use crate::odometry;
@@ -19,8 +20,7 @@ impl Localizer {
             return (0, 0);
         }
         let (v_mid, t_pred) = self.predict(acc, dt);
-        self.associate(t_pred);
-        let sol = self.solve(t_pred);
+        let sol = self.associate_and_solve(t_pred);
         // Never let a degenerate solve poison the state: fall back to the prediction.
         let t_sol = if sol.t.iter().all(|v| v.is_finite()) {
             sol.t
@@ -47,7 +47,7 @@ impl Localizer {
 
     /// Steps 5-6: pair this frame's features with the reference's, the translation mode's kinds
     /// only.
-    fn associate(&mut self, t_pred: [f64; 2]) {
+    pub(super) fn associate(&mut self, t_pred: [f64; 2], gates: &Gates) {
         let r = &self.reference;
         self.point_matches.clear();
         self.line_matches.clear();
@@ -56,7 +56,7 @@ impl Localizer {
                 &self.cur_points,
                 &r.points,
                 t_pred,
-                &self.gates,
+                gates,
                 &mut self.point_matches,
             );
         }
@@ -65,15 +65,15 @@ impl Localizer {
                 &self.cur_lines,
                 &r.lines,
                 t_pred,
-                &self.gates,
+                gates,
                 &mut self.line_matches,
             );
         }
     }
 
     /// Step 7: weighted least squares over the matches.
-    fn solve(&self, t_pred: [f64; 2]) -> odometry::Solution {
-        let outlier = 0.5 * self.gates.point.min(self.gates.line_offset);
+    pub(super) fn solve(&self, t_pred: [f64; 2], gates: &Gates) -> odometry::Solution {
+        let outlier = 0.5 * gates.point.min(gates.line_offset);
         odometry::solve(
             &self.point_matches,
             &self.line_matches,
@@ -111,6 +111,11 @@ impl Localizer {
     /// with its vertical component holding the weight, less linear drag (`drag_per_s`).
     /// Zero when `tilt_acceleration` is off, and on the ground (below the floor filter's height).
     fn tilt_acceleration(&self, att: Attitude, psi: f64) -> [f64; 2] {
+        self.tilt_acceleration_at(att, psi, self.vel)
+    }
+
+    /// As `tilt_acceleration`, with the drag of velocity `vel` (a dead-reckoned one).
+    pub(super) fn tilt_acceleration_at(&self, att: Attitude, psi: f64, vel: [f64; 2]) -> [f64; 2] {
         // On the ground the airframe rests on its legs whatever its tilt.
         let airborne = self.height_ok && self.z > self.cfg.floor_filter_min_height_m;
         if !self.cfg.tilt_acceleration || !airborne {
@@ -129,8 +134,8 @@ impl Localizer {
         let (s, c) = psi.sin_cos();
         let drag = self.cfg.drag_per_s;
         [
-            c * ax - s * ay - drag * self.vel[0],
-            s * ax + c * ay - drag * self.vel[1],
+            c * ax - s * ay - drag * vel[0],
+            s * ax + c * ay - drag * vel[1],
         ]
     }
 

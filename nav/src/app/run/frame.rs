@@ -44,6 +44,7 @@ impl Navigator {
         if fresh_vertical {
             self.vertical_at = Some(t);
         }
+        self.dead_reckon(t);
         let est = self.localize(&scan, att, t);
         self.frames += 1;
         self.sync_clocks(t);
@@ -51,6 +52,9 @@ impl Navigator {
         let send = self
             .autopilot
             .send_vision(t, &est, self.autopilot.input.attitude);
+        if let Some(f) = self.flight.as_mut() {
+            f.set_coast(None);
+        }
         let step = self.flight_step(t, Some(&est));
         self.last_step_t = t;
         let sent = send.and_then(|_| match &step {
@@ -92,6 +96,22 @@ impl Navigator {
         let boot = self.autopilot.input.boot_time_s;
         tr.timeline_h
             .map(scan.timestamp_s, self.lidar_h.epoch, boot)
+    }
+
+    /// The attitude samples read since the last call, on the scan timeline, into the
+    /// localizer's dead reckoning (it uses them only when the scans stop); those at `until` or
+    /// later are dropped (a frame at `until` brings its own attitude).
+    fn dead_reckon(&mut self, until: f64) {
+        let log = self.autopilot.input.take_attitude_log();
+        let (Some(tr), Some(off)) = (self.tracking.as_mut(), self.clock_offset) else {
+            return;
+        };
+        for (boot, att) in log {
+            let ts = boot + off;
+            if ts < until {
+                tr.localizer.propagate(ts, att);
+            }
+        }
     }
 
     /// The localizer's frame, its cost measured, the height marked stale when the vertical
@@ -165,15 +185,43 @@ impl Navigator {
             return Ok(None);
         }
         self.last_step_t = t;
+        let coast = self.coast_estimate(t);
+        if let Some(f) = self.flight.as_mut() {
+            f.set_coast(coast);
+        }
         let Some(o) = self.flight_step(t, None) else {
             return Ok(None);
         };
         heartbeat_if_due(&mut self.autopilot, &mut self.next_heartbeat, t);
-        let sent = act(&mut self.autopilot, t, &o).and_then(|_| self.autopilot.end_frame());
+        // With `coast_vision`, the dead-reckoned pose goes to the autopilot as vision while it
+        // is within its bound, so that the autopilot does not declare its position lost.
+        let vision = match &coast {
+            Some(e) if self.config.coast_vision => {
+                self.autopilot
+                    .send_vision(t, e, self.autopilot.input.attitude)
+            }
+            _ => Ok(()),
+        };
+        let sent = vision
+            .and_then(|_| act(&mut self.autopilot, t, &o))
+            .and_then(|_| self.autopilot.end_frame());
         if let Err(e) = sent {
             return Err(self.link_failed("write", e));
         }
         Ok(finished(&o, &self.flight))
+    }
+}
+
+impl Navigator {
+    /// The localizer's dead-reckoned estimate at `t` while its uncertainty is within
+    /// `dead_reckon_max_sigma_m`; `None` beyond (the flight then holds level and lands).
+    fn coast_estimate(&mut self, t: f64) -> Option<Estimate> {
+        self.dead_reckon(f64::INFINITY);
+        let max_sigma = self.config.dead_reckon_max_sigma_m;
+        let tr = self.tracking.as_mut()?;
+        tr.localizer.propagate(t, self.autopilot.input.attitude?);
+        let (e, sigma) = tr.localizer.coast_estimate()?;
+        (sigma <= max_sigma).then_some(e)
     }
 }
 
