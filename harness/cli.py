@@ -1,6 +1,7 @@
 """`hil`: run a scenario, the pre-flight battery, the devices alone, replays, reports, goldens.
 
-Exit status: 0 when every criterion passes, 1 when any fails, 2 for usage or configuration errors.
+Exit status: 0 when every criterion passes, 1 when any fails, 2 for usage or configuration errors,
+3 for a replayed log that has no reference to be judged against (UNSCORED), 130 after Ctrl-C.
 """
 
 from __future__ import annotations

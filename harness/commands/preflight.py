@@ -10,7 +10,7 @@ from harness.errors import EXIT_FAIL, EXIT_PASS
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
-    pf = sub.add_parser("preflight", help="the acceptance battery: every fixture scenario, one table")
+    pf = sub.add_parser("preflight", help="the acceptance battery: every fixture and the fault catalogue, one table")
     pf.add_argument("--nav", help=NAV_HELP)
     pf.add_argument("--battery", default=None, help="battery file (default fixtures/preflight.toml)")
     pf.add_argument("--out", help="output directory")
