@@ -2,65 +2,20 @@
 
 from __future__ import annotations
 
-import queue
 import socket
-import threading
-import time
-from concurrent.futures import Future
+
+from loop_thread import LoopThread as SharedLoopThread
 
 from emulators.loop import EventLoop, SimClock
 from emulators.scip.device import ScipDevice
 from emulators.transports import attach
 
 
-class LoopThread:
-    """Runs `loop.run_once()` in a thread; `call(fn)` runs `fn` there between iterations."""
-
-    def __init__(self, loop: EventLoop) -> None:
-        self.loop = loop
-        self._calls: queue.Queue = queue.Queue()
-        self._stop = threading.Event()
-        self.error: BaseException | None = None
-        self.thread = threading.Thread(target=self._run, daemon=True)
-
-    def start(self) -> LoopThread:
-        self.loop.resync_wall()
-        self.thread.start()
-        return self
-
-    def _run(self) -> None:
-        try:
-            while not self._stop.is_set():
-                while True:
-                    try:
-                        fn, fut = self._calls.get_nowait()
-                    except queue.Empty:
-                        break
-                    try:
-                        fut.set_result(fn())
-                    except BaseException as e:  # handed to the caller
-                        fut.set_exception(e)
-                self.loop.run_once()
-        except BaseException as e:  # the device crashed: the test fails at teardown
-            self.error = e
-
-    def call(self, fn, timeout: float = 2.0):
-        assert self.error is None, f"loop died: {self.error!r}"
-        fut: Future = Future()
-        self._calls.put((fn, fut))
-        return fut.result(timeout)
+class LoopThread(SharedLoopThread):
+    """The shared loop thread; conditions over sockets get a little longer by default."""
 
     def wait_for(self, cond, wall_s: float = 3.0) -> None:
-        deadline = time.monotonic() + wall_s
-        while not self.call(cond):
-            assert time.monotonic() < deadline, "condition not reached"
-            time.sleep(0.002)
-
-    def stop(self) -> None:
-        self._stop.set()
-        self.thread.join(5)
-        if self.error is not None:
-            raise self.error
+        super().wait_for(cond, wall_s)
 
 
 class Bench:
