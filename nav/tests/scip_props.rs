@@ -1,23 +1,11 @@
 //! Property tests of the SCIP stream parser: garbage and corrupted scans never panic, a scan
 //! whose bytes were damaged is never yielded with wrong data, and a valid MD message round-trips.
 
-use orthonav::scip::{encode_data_message, Encoding, Event, StreamParser};
+use orthonav::scip::{Event, StreamParser};
 use proptest::prelude::*;
 
-fn md_message(ts: u32, values: &[u32]) -> Vec<u8> {
-    let echo = format!("MD0000{:04}01000", values.len() - 1);
-    encode_data_message(&echo, "99", ts, values, Encoding::Distance3)
-}
-
-fn scans(events: &[Event]) -> Vec<Vec<u32>> {
-    events
-        .iter()
-        .filter_map(|e| match e {
-            Event::Scan(s) => Some(s.ranges_mm.clone()),
-            _ => None,
-        })
-        .collect()
-}
+mod common;
+use common::{md_message, scans};
 
 /// Feed in chunks whose sizes come from `cuts`.
 fn feed_chunked(bytes: &[u8], cuts: &[usize]) -> (Vec<Event>, StreamParser) {

@@ -2,23 +2,11 @@
 //! parser reports them as dropped or as errors and never panics, and a scan it yields is always
 //! one that was sent.
 
-use orthonav::scip::{encode_data_message, Encoding, Event, Reply, StreamParser};
+use orthonav::scip::{Event, Reply, StreamParser};
 use proptest::prelude::*;
 
-fn md_message(ts: u32, values: &[u32]) -> Vec<u8> {
-    let echo = format!("MD0000{:04}01000", values.len() - 1);
-    encode_data_message(&echo, "99", ts, values, Encoding::Distance3)
-}
-
-fn scans(events: &[Event]) -> Vec<Vec<u32>> {
-    events
-        .iter()
-        .filter_map(|e| match e {
-            Event::Scan(s) => Some(s.ranges_mm.clone()),
-            _ => None,
-        })
-        .collect()
-}
+mod common;
+use common::{md_message, scans};
 
 fn dropped(events: &[Event]) -> usize {
     events
