@@ -27,7 +27,7 @@ from harness.judge import Evidence
 from harness.mission import mission_path_map
 from harness.pilot import Pilot
 from harness.raycast import ScannerView
-from harness.record import Recorder
+from harness.record import ESTIMATE, EVENTS, FAULTS, SETPOINT, TRUTH, Recorder
 from harness.scenario import Scenario
 from harness.session import ESTIMATE_ONLY_DONE, End
 from harness.trajectory import Trajectory
@@ -149,7 +149,7 @@ class Rig:
                       "lidar_v": ScannerTarget(self.lidar_v.faults, self.view_v)},
             world=sc.world, link=self.link_impairment, autopilot=self.stub, vehicle=self.vehicle)
         self._gate = DeviceGate(self.loop, self.lidar_h, self.lidar_v, self.stub, stall_timeout_s * 4)
-        self.faults = FaultSchedule(sc.faults, targets, lambda t, e: self.rec.json("/faults", t, e),
+        self.faults = FaultSchedule(sc.faults, targets, lambda t, e: self.rec.json(FAULTS, t, e),
                                     str(sc.path))
         self.loop.add(self.faults)
         self.loop.add(Periodic(1.0 / TRUTH_RATE_HZ, self._sample))
@@ -170,7 +170,7 @@ class Rig:
         if self.crash is None:
             p = self.vehicle.state.pos
             self.crash = {"t": t, "what": what, "x": float(p[0]), "y": float(p[1]), "z": float(p[2])}
-            self.rec.json("/events", t, {"event": "crash", **self.crash})
+            self.rec.json(EVENTS, t, {"event": "crash", **self.crash})
 
     def _on_nav_message(self, msg: mavlink.MAVLink_message, now: float) -> None:
         kind = msg.get_type()
@@ -180,7 +180,7 @@ class Rig:
             self.est_rows.append((self._scan_time if self._scan_time is not None else now, x, y, z, yaw))
             self._answers += 1
             w = self.frame.map_to_world(np.array([x, y, z]))
-            self.rec.pose("/estimate/pose", self.est_rows[-1][0], "world", tuple(w), (0.0, 0.0, float(self.frame.yaw_map_to_world(yaw))))
+            self.rec.pose(ESTIMATE, self.est_rows[-1][0], "world", tuple(w), (0.0, 0.0, float(self.frame.yaw_map_to_world(yaw))))
             if self._last_scan_xy is not None:
                 c, s = math.cos(yaw), math.sin(yaw)
                 p = self._last_scan_xy
@@ -188,7 +188,7 @@ class Rig:
                 self._last_scan_xy = None
         elif kind == "SET_POSITION_TARGET_LOCAL_NED":
             self._setpoints += 1
-            self.rec.json("/setpoint", now, {
+            self.rec.json(SETPOINT, now, {
                 "type_mask": msg.type_mask, "frame": msg.coordinate_frame,
                 "x": msg.x, "y": msg.y, "z": msg.z, "vx": msg.vx, "vy": msg.vy, "vz": msg.vz,
                 "afx": msg.afx, "afy": msg.afy, "afz": msg.afz, "yaw": msg.yaw, "yaw_rate": msg.yaw_rate,
@@ -218,7 +218,7 @@ class Rig:
         self._scan_time = now - m.period_s + m.period_s * m.afrt / m.ares
         p = self.vehicle.pose_at(np.array([self._scan_time]))[0]
         self._truth_at(self._scan_time, p)
-        self.rec.pose("/truth/pose", self._scan_time, "world", tuple(p[:3]), tuple(p[3:]))
+        self.rec.pose(TRUTH, self._scan_time, "world", tuple(p[:3]), tuple(p[3:]))
         got = self._scan_ranges(dev)
         if got is not None:
             r, ang = got
@@ -256,7 +256,7 @@ class Rig:
         self._truth_at(now, p)
         if self.flight_start is None and p[2] - self.sc.world.floor_m > 0.3:
             self.flight_start = now
-        self.rec.pose("/truth/pose", now, "world", tuple(p[:3]), tuple(p[3:]))
+        self.rec.pose(TRUTH, now, "world", tuple(p[:3]), tuple(p[3:]))
         self.rec.transform(now, "world", "base_link", tuple(p[:3]), tuple(p[3:]))
 
     def _record_world(self) -> None:
