@@ -5,6 +5,8 @@ is due. The loop relates simulated time to the wall in one of three modes:
 
 - `realtime`: sleeps (in `select`) until the wall reaches the next event;
 - `accelerated`: the same, `speed` times faster;
+- in both, with `lead_s` > 0, events run that many wall seconds before their time and ports hand
+  their output to an `emitter.Emitter`, which writes it at its time (`wall_at`);
 - `lockstep`: never sleeps for time; it jumps from event to event. A `hold` (set by the harness
   after each horizontal scan) stops simulated time until the navigator has answered, or until a
   wall-clock timeout that is counted as a stall.
@@ -104,6 +106,9 @@ class EventLoop:
         self.clock = clock or SimClock()
         self.mode = mode
         self.speed = 1.0 if mode == "realtime" else speed
+        # Realtime modes: how far (wall seconds) events run ahead of their time. Only for ports
+        # whose output an emitter holds back until its time (emulators/emitter.py).
+        self.lead_s = 0.0
         self._wall = wall
         self._devices: list[Device] = []
         self._hold: Hold | None = None
@@ -162,7 +167,12 @@ class EventLoop:
         return min(times) if times else None
 
     def _sim_from_wall(self) -> float:
-        return self._sim0 + (self._wall() - self._wall0) * self.speed
+        return self._sim0 + (self._wall() - self._wall0 + self.lead_s) * self.speed
+
+    def wall_at(self, t: float) -> float:
+        """The wall instant (the loop's wall clock) simulated time `t` belongs to in the realtime
+        modes, without the lead: when an emitter writes what was sent at `t`."""
+        return self._wall0 + (t - self._sim0) / self.speed
 
     def _sync_selector(self) -> None:
         wanted: dict[int, tuple[int, Device]] = {}

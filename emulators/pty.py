@@ -12,6 +12,9 @@ Why each piece is here (measured on Linux, see docs/SCIP.md section 7.3):
 - with an `OutputBatch` (the lockstep rig sets one), what an unpaced port is given while its
   queue is empty waits for the end of the loop's iteration and goes out in one write: the same
   bytes in the same order at the same simulated instants, in fewer system calls.
+- with an `Emitter` (the realtime rig sets one), output is handed over with its simulated time
+  and written by the emitter's thread at that instant's wall time (emulators/emitter.py): the
+  loop runs ahead, so a scan leaves on its period however long the loop took to make it.
 
 Time: the port never reads the wall clock. Pacing uses the simulated time passed to `write` and
 `advance`; the event loop decides how simulated time relates to the wall.
@@ -28,6 +31,10 @@ import tty
 from collections import deque
 from collections.abc import Callable
 from pathlib import Path
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from emulators.emitter import Emitter
 
 BITS_PER_BYTE = 10  # start bit, 8 data bits, stop bit
 PACED_BURST = 64  # bytes per burst on a paced link
@@ -72,7 +79,7 @@ class PtyPort:
         self.on_connect = on_connect
         self.on_disconnect = on_disconnect
         self.tap = tap  # sees every byte each way: ("rx" | "tx", bytes, sim time)
-        self.dropped_bytes = 0
+        self._dropped = 0
         self.tx_bytes = 0
         self.rx_bytes = 0
         self.connects = 0
@@ -82,6 +89,8 @@ class PtyPort:
         # Deferred writes (data, sim time) while `batch` is set; see the module docstring.
         self.batch: OutputBatch | None = None
         self._pending: list[tuple[bytes, float]] = []
+        # Realtime: writes go out at their wall instant from the emitter's thread (unpaced only).
+        self.emitter: Emitter | None = None
         self._paced_until = 0.0  # sim time when the line is free again (paced links)
         self._master: int | None = None
         self._poller: select.poll | None = None
@@ -114,6 +123,11 @@ class PtyPort:
         os.replace(tmp, self.link)  # atomic: a client never sees a missing or half-made link
 
     @property
+    def dropped_bytes(self) -> int:
+        """Bytes lost: no client, a full queue, or a client gone while the emitter wrote."""
+        return self._dropped + (self.emitter.dropped_bytes(self) if self.emitter is not None else 0)
+
+    @property
     def path(self) -> str:
         """The path a client should open: the stable link if there is one, else the slave."""
         return str(self.link) if self.link is not None else self.slave_path
@@ -125,6 +139,8 @@ class PtyPort:
     def close(self) -> None:
         """Close the master (a client sees EIO / hang-up) and remove the link if it is ours."""
         self.flush_pending()  # what was written before closing went out before it
+        if self.emitter is not None:
+            self.emitter.finish(self)  # early, rather than after the close or never
         if self._master is not None:
             os.close(self._master)
             self._master = None
@@ -193,10 +209,12 @@ class PtyPort:
         if not data:
             return True
         if self._master is None or not self.connected:
-            self.dropped_bytes += len(data)
+            self._dropped += len(data)
             return False
+        if self.emitter is not None and not self.baud:
+            return self._hand_over(self.emitter, data, now)
         if self._queued + len(data) > self.out_limit:
-            self.dropped_bytes += len(data)
+            self._dropped += len(data)
             return False
         if self.batch is not None and not self.baud and not self._queue:
             if not self._pending:
@@ -208,10 +226,25 @@ class PtyPort:
         self._flush(now)
         return True
 
+    def _hand_over(self, emitter: Emitter, data: bytes, now: float) -> bool:
+        # The same limit as the queue's: what the client has not taken yet counts against it.
+        if emitter.pending_bytes(self) + len(data) > self.out_limit:
+            self._dropped += len(data)
+            return False
+        assert self._master is not None
+        emitter.submit(self, self._master, data, now)
+        # Counted and recorded as sent at `now`, the instant the emitter writes them at.
+        self.tx_bytes += len(data)
+        if self.tap is not None:
+            self.tap("tx", data, now)
+        return True
+
     def _drop_queue(self) -> None:
         self._queue.clear()
         self._queued = 0
         self._pending.clear()
+        if self.emitter is not None:
+            self.emitter.discard(self)
 
     def flush_pending(self) -> None:
         """Write the deferred output in one write. The tap sees it as the wire does: one chunk
@@ -256,7 +289,7 @@ class PtyPort:
 
     @property
     def queued_bytes(self) -> int:
-        return self._queued
+        return self._queued + (self.emitter.pending_bytes(self) if self.emitter is not None else 0)
 
     def _flush(self, now: float) -> None:
         if self._master is None:

@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 
+from emulators.emitter import pace
 from emulators.loop import EventLoop, Periodic, SimClock
 from emulators.pixhawk.impairment import LinkImpairment
 from emulators.pixhawk.stub import PixhawkStub
@@ -138,6 +139,11 @@ class Rig:
             if isinstance(port, PtyPort):
                 port.batch = self._out_batch
         self.loop.add_flush(self._out_batch.flush)
+        # Realtime: each port's output leaves at its own time from the emitter's thread, the
+        # loop running ahead to have it ready (emulators/emitter.py). Lockstep has no wall time.
+        self.paced_ports = [p for p in (self.lidar_h.port, self.lidar_v.port,
+                                        getattr(self.stub.links[0].link, "port", None))
+                            if isinstance(p, PtyPort)]
         # The plant's steps between other events run in one iteration while the session would
         # see nothing to act on (see `_unobserved`).
         self._mission_done_seen = False
@@ -154,6 +160,7 @@ class Rig:
         self.loop.add(self.faults)
         self.loop.add(Periodic(1.0 / TRUTH_RATE_HZ, self._sample))
         self._record_world()
+        self.emitter = None if self.lockstep else pace(self.loop, self.paced_ports)  # last: a thread
 
     # --- hooks ---------------------------------------------------------------------------------
 
@@ -353,4 +360,6 @@ class Rig:
         for dev in (self.lidar_h, self.lidar_v):
             dev.close()
         self.stub.close()
+        if self.emitter is not None:
+            self.emitter.stop()
         self.loop.close()
