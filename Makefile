@@ -17,7 +17,12 @@ $(STAMP): pyproject.toml
 	$(PY) -m pip install --quiet -e '.[test]'
 	touch $(STAMP)
 
-venv: $(STAMP)
+# The emitter's writer at an absolute instant without Python's lock (emulators/pacewrite.py).
+PACE_SO := emulators/_pace_write.so
+$(PACE_SO): emulators/pace_write.c
+	$(CC) -O2 -shared -fPIC -Wall -Wextra -o $@ $<
+
+venv: $(STAMP) $(PACE_SO)
 
 nav: $(NAV_BIN)
 

@@ -50,10 +50,11 @@ def load(path: Path) -> Vector:
     return v
 
 
+@pytest.mark.parametrize("paced", [False, True], ids=["loop", "emitter"])
 @pytest.mark.parametrize("path", VECTORS, ids=lambda p: p.stem)
-def test_vector(scip, client, path):
+def test_vector(scip, client, path, paced):
     v = load(path)
-    dev, _ = scip(v.model, instant=v.instant)
+    dev, _ = scip(v.model, instant=v.instant, paced=paced)
     c = client(dev.port.path)
     message: list[bytes] = []
     for step in v.steps:

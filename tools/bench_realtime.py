@@ -1,0 +1,258 @@
+"""The harness in real time: does a scan leave on its period, and how soon does the answer come?
+
+Flies the hop scenario in `realtime` at 40 Hz, idle and with another process keeping one core
+busy (`tools/load.py`), through both output paths: `emitter` (the loop runs ahead, a thread
+writes each port's bytes at their time, emulators/emitter.py) and `loop` (what came before:
+the loop writes when it gets to each write). Each pair of (path, load) is two flights:
+
+- reader side: `tools/rt_reader.py` is the navigator (an estimate-only flight, the harness
+  flies); it stamps the read that completed each scan and each ATTITUDE: period jitter and the
+  attitude rate as a client sees them;
+- orthonav: the reference navigator flies; stamps taken as each write of a scan returned (the
+  bytes are readable by then) and as each setpoint was read by the stub: scan-to-setpoint
+  latency, and jitter on the write side.
+
+Every stamp is `time.monotonic_ns` (CLOCK_MONOTONIC, shared by the processes). Nothing here is
+asserted: it prints, and with `--write` replaces its section of docs/BENCHMARKS.md.
+
+    python tools/bench_realtime.py [--write] [--paths emitter,loop] [--loads idle,load]
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import math
+import os
+import sys
+import tempfile
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+REPO_ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(REPO_ROOT))  # run as a script from the checkout
+sys.path.insert(0, str(REPO_ROOT / "tools"))
+
+import numpy as np  # noqa: E402
+from load import Load  # noqa: E402
+from pymavlink.dialects.v20 import common as mavlink  # noqa: E402
+
+from emulators.emitter import unpace  # noqa: E402
+from harness.fixtures import REPO, find_scenario  # noqa: E402
+from harness.rig import Rig  # noqa: E402
+from harness.run import RunOptions, run_scenario  # noqa: E402
+from harness.scenario import Scenario  # noqa: E402
+
+PERIOD_MS = 25.0  # 40 Hz
+ATTITUDE_HZ = 100.0  # the stub's companion rate (emulators/pixhawk/streams.py)
+READER = f"{sys.executable} {REPO / 'tools' / 'rt_reader.py'} --lidar-h {{lidar_h}} " \
+         "--mavlink {mavlink} --out {workdir}/stamps.json"
+# The figures docs/BENCHMARKS.md showed before the emitter (2026-12-13, loop path, idle, stamped
+# in the scan hook rather than as the bytes left).
+BEFORE = {"jitter_p50_ms": 0.91, "jitter_p99_ms": 6.62, "attitude_hz": 100.0,
+          "latency_p50_ms": 1.20, "latency_p99_ms": 11.16}
+SECTION = "## The harness in real time (hop scenario, 40 Hz)"
+
+
+def hop() -> Scenario:
+    return find_scenario(REPO / "tests" / "e2e" / "data" / "hop.toml")
+
+
+class WriteProbe:
+    """Stamps on the harness's side of an orthonav flight: each write of a horizontal scan as
+    it returned, each ATTITUDE written, each setpoint read."""
+
+    def __init__(self, path: str) -> None:
+        self.path = path
+        self.scans: list[int] = []
+        self.attitudes: list[int] = []
+        self.setpoints: list[int] = []
+        self._parser = mavlink.MAVLink(None)
+        self._parser.robust_parsing = True
+
+    def _written(self, key: object, data: bytes, t: int) -> None:
+        if key is self._lidar and data.startswith(b"MD") and data[16:18] == b"99":
+            self.scans.append(t)
+        elif key is self._mav:
+            for m in self._parser.parse_buffer(data) or []:
+                if m.get_msgId() == mavlink.MAVLINK_MSG_ID_ATTITUDE:
+                    self.attitudes.append(t)
+
+    def attach(self, rig: Rig) -> None:
+        self._lidar = rig.lidar_h.port
+        self._mav = rig.stub.links[0].link.port
+        if self.path == "loop":
+            unpace(rig.loop, rig.paced_ports, rig.emitter)
+            rig.emitter = None
+            # The loop path writes and then taps, in the loop's thread: stamp at the tap.
+            for port in (self._lidar, self._mav):
+                port.tap = _stamping(port.tap, lambda d, t, p=port: self._written(p, d, t))
+        else:
+            rig.emitter.on_written = self._written
+        on_msg = rig.stub.on_companion_message
+
+        def msg(m: mavlink.MAVLink_message, now: float) -> None:
+            if m.get_msgId() == mavlink.MAVLINK_MSG_ID_SET_POSITION_TARGET_LOCAL_NED:
+                self.setpoints.append(time.monotonic_ns())
+            on_msg(m, now)
+
+        rig.stub.on_companion_message = msg
+
+
+def _stamping(tap: Callable | None, stamp: Callable[[bytes, int], None]) -> Callable:
+    def wrapped(direction: str, data: bytes, now: float) -> None:
+        if direction == "tx":
+            stamp(data, time.monotonic_ns())
+        if tap is not None:
+            tap(direction, data, now)
+    return wrapped
+
+
+def _jitter(stamps: list[int], nominal_ms: float) -> dict:
+    p = np.diff(np.asarray(stamps, dtype=np.int64)) / 1e6
+    if not len(p):
+        return {"jitter_p50_ms": math.nan, "jitter_p99_ms": math.nan, "jitter_max_ms": math.nan}
+    dev = np.abs(p - nominal_ms)
+    return {"jitter_p50_ms": float(np.median(dev)), "jitter_p99_ms": float(np.percentile(dev, 99)),
+            "jitter_max_ms": float(dev.max())}
+
+
+def _rate_hz(stamps: list[int]) -> float:
+    return (len(stamps) - 1) / ((stamps[-1] - stamps[0]) / 1e9) if len(stamps) > 1 else math.nan
+
+
+def _latency(scans: list[int], setpoints: list[int]) -> dict:
+    sp = np.asarray(setpoints, dtype=np.int64)
+    lat = [(sp[i] - t) / 1e6 for t in scans if (i := np.searchsorted(sp, t)) < len(sp)]
+    if not lat:
+        return {"latency_p50_ms": math.nan, "latency_p99_ms": math.nan}
+    return {"latency_p50_ms": float(np.median(lat)), "latency_p99_ms": float(np.percentile(lat, 99))}
+
+
+def _detach_only(path: str) -> Callable[[Rig], None]:
+    def attach(rig: Rig) -> None:
+        if path == "loop":
+            unpace(rig.loop, rig.paced_ports, rig.emitter)
+            rig.emitter = None
+    return attach
+
+
+def measure(path: str, load: str, tmp: Path) -> dict:
+    """One (path, load) pair: the reader-side flight and the orthonav flight."""
+    out = tmp / f"{path}-{load}"
+    sc = hop()
+    reader_sc = dataclasses.replace(sc, estimate_only=True)
+    probe = WriteProbe(path)
+    with Load(procs=1) if load == "load" else _nothing():
+        run_scenario(reader_sc, RunOptions(nav=READER, out=out / "reader", quiet=True, golden=False,
+                                           mode="realtime", probe=_detach_only(path)))
+        res = run_scenario(sc, RunOptions(out=out / "orthonav", quiet=True, golden=False,
+                                          mode="realtime", probe=probe.attach))
+    stamps = json.loads((out / "reader" / "nav" / "stamps.json").read_text())
+    reader = _jitter(stamps["scans"], PERIOD_MS)
+    written = _jitter(probe.scans, PERIOD_MS)
+    att = _rate_hz(stamps["attitudes"])
+    row = {
+        "path": path, "load": load, "passed": res.passed,
+        "scans": len(stamps["scans"]), **reader,
+        "written_jitter_p99_ms": written["jitter_p99_ms"],
+        "attitude_hz": att, "attitude_err_pct": abs(att - ATTITUDE_HZ) / ATTITUDE_HZ * 100,
+        "attitude_written_hz": _rate_hz(probe.attitudes),
+        **_latency(probe.scans, probe.setpoints),
+    }
+    print(f"  {path:7s} {load:4s}: jitter (reader) p50 {row['jitter_p50_ms']:.3f} p99 "
+          f"{row['jitter_p99_ms']:.3f} max {row['jitter_max_ms']:.2f} ms, written p99 "
+          f"{row['written_jitter_p99_ms']:.3f} ms, attitude {att:.2f} Hz, scan to setpoint p50 "
+          f"{row['latency_p50_ms']:.2f} p99 {row['latency_p99_ms']:.2f} ms "
+          f"({row['scans']} scans, orthonav {'passed' if res.passed else 'FAILED'})", flush=True)
+    return row
+
+
+class _nothing:
+    def __enter__(self) -> None:
+        return None
+
+    def __exit__(self, *exc: object) -> None:
+        return None
+
+
+def run_all(tmp: Path, paths: tuple[str, ...] = ("emitter", "loop"),
+            loads: tuple[str, ...] = ("idle", "load")) -> list[dict]:
+    return [measure(p, ld, tmp) for ld in loads for p in paths]
+
+
+def section(rows: list[dict], started: str) -> list[str]:
+    """The markdown section of docs/BENCHMARKS.md."""
+    head = ("| path | load | scans | jitter p50 ms | jitter p99 ms | jitter max ms | written jitter p99 ms "
+            "| attitude Hz | attitude error % | scan to setpoint p50 ms | scan to setpoint p99 ms |")
+    out = [SECTION, "", f"Measured by `make bench` (`tools/bench_realtime.py`) on {started}.", "",
+           head, "|" + "---|" * 11]
+    for r in rows:
+        out.append(f"| {r['path']} | {r['load']} | {r['scans']} | {r['jitter_p50_ms']:.3f} | "
+                   f"{r['jitter_p99_ms']:.3f} | {r['jitter_max_ms']:.2f} | {r['written_jitter_p99_ms']:.3f} | "
+                   f"{r['attitude_hz']:.2f} | {r['attitude_err_pct']:.2f} | {r['latency_p50_ms']:.2f} | "
+                   f"{r['latency_p99_ms']:.2f} |")
+    b = BEFORE
+    out.append(f"| before (2026-12-13) | idle | 494 | {b['jitter_p50_ms']:.2f} | {b['jitter_p99_ms']:.2f} | "
+               f"| | {b['attitude_hz']:.1f} | | {b['latency_p50_ms']:.2f} | {b['latency_p99_ms']:.2f} |")
+    out += [
+        "",
+        "Targets at 40 Hz with another process keeping one core busy: jitter p99 <= 1 ms, attitude "
+        "within 1 % of 100 Hz, scan to setpoint p99 <= 3 ms.",
+        "",
+        "- path `emitter`: the loop runs 10 ms ahead of the wall and a thread writes each port's "
+        "bytes at their time (absolute-deadline sleep, 150 us spin, switch interval 0.2 ms, heap "
+        "frozen out of GC; emulators/emitter.py). Path `loop`: the same flight with the emitter "
+        "taken off, the loop writing as it gets to each write (what came before).",
+        "- jitter: |period - 25 ms| between consecutive scans, stamped by a client "
+        "(`tools/rt_reader.py`) at the read that completed each scan message; written jitter: the "
+        "same from stamps taken as each write of a scan returned, in the orthonav flight.",
+        "- attitude: ATTITUDE messages per second at that client. Scan to setpoint: from the "
+        "return of a scan's write to the stub's read of the next setpoint orthonav sent.",
+        "- load: `tools/load.py` with one spinning process, at normal priority (no `nice`, no "
+        "realtime scheduling class). The machine is shared, so idle means no load of ours.",
+        "- before: the figures this file showed before the emitter, stamped in the scan hook (when "
+        "the emulator thought it wrote), not as the bytes left.",
+    ]
+    return out
+
+
+def write_section(lines: list[str], doc: Path = REPO / "docs" / "BENCHMARKS.md") -> None:
+    """Replace this benchmark's section of `doc` (from its heading to the next one)."""
+    text = doc.read_text().splitlines()
+    start = next((i for i, ln in enumerate(text) if ln.startswith("## The harness in real time")), None)
+    if start is None:
+        text += [""] + lines
+    else:
+        end = next((i for i in range(start + 1, len(text)) if text[i].startswith("## ")), len(text))
+        text[start:end] = lines + ([""] if end < len(text) else [])
+    doc.write_text("\n".join(text) + "\n")
+
+
+def main(argv: list[str]) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--write", action="store_true", help="replace the section of docs/BENCHMARKS.md")
+    ap.add_argument("--paths", default="emitter,loop")
+    ap.add_argument("--loads", default="idle,load")
+    args = ap.parse_args(argv)
+    paths, loads = tuple(args.paths.split(",")), tuple(args.loads.split(","))
+    bad = [p for p in paths if p not in ("emitter", "loop")] + [x for x in loads if x not in ("idle", "load")]
+    if bad:
+        print(f"bench_realtime: unknown {', '.join(bad)} (paths: emitter, loop; loads: idle, load)",
+              file=sys.stderr)
+        return 2
+    started = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())
+    print(f"realtime at 40 Hz, {os.cpu_count()} cores ...", flush=True)
+    with tempfile.TemporaryDirectory(prefix="hil-bench-rt-") as t:
+        rows = run_all(Path(t), paths, loads)
+    lines = section(rows, started)
+    print("\n".join(lines))
+    if args.write:
+        write_section(lines)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
