@@ -95,8 +95,11 @@ class Emitter:
     def start(self) -> Emitter:
         if self._thread is None:
             _tune_interpreter(+1)
-            self._thread = threading.Thread(target=self._run, name="emitter", daemon=True)
+            ready = threading.Event()
+            self._thread = threading.Thread(target=self._run, args=(ready,), name="emitter",
+                                            daemon=True)
             self._thread.start()
+            ready.wait()  # `priority` says what the thread got from here on
         return self
 
     def stop(self) -> None:
@@ -222,8 +225,9 @@ class Emitter:
             return deadline
         return 0
 
-    def _run(self) -> None:
+    def _run(self, ready: threading.Event) -> None:
         self.priority = pacewrite.prepare_thread()
+        ready.set()
         while True:
             with self._cond:
                 if self._stopping:

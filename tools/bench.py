@@ -5,8 +5,9 @@
 - accuracy (ATE, heading RMSE) of each navigator in estimate-only runs of every fixture, with and
   without fast yaw;
 - the paper's figures 4-6: translation from points, lines and both on office_loop;
-- the harness itself: lockstep speed per fixture; in real time, scan period jitter, the stub's
-  attitude rate and the latency from a scan's last byte to the setpoint that answers it.
+- the harness itself: lockstep speed per fixture; in real time (`tools/bench_realtime.py`), scan
+  period jitter, the stub's attitude rate and the latency from a scan to the setpoint that
+  answers it, idle and under load, through the emitter and the loop's own writes.
 
 Nothing here is a timed assertion: it prints and writes figures.
 """
@@ -25,12 +26,11 @@ from pathlib import Path
 REPO_ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO_ROOT))  # run as a script from the checkout: `python tools/bench.py`
 
+import bench_realtime  # noqa: E402
 import numpy as np  # noqa: E402
-from pymavlink.dialects.v20 import common as mavlink  # noqa: E402
 
 from harness.fixtures import DEFAULT_NAV, REPO, find_scenario  # noqa: E402
 from harness.render import render_world  # noqa: E402
-from harness.rig import Rig  # noqa: E402
 from harness.run import RunOptions, RunResult, run_scenario  # noqa: E402
 from harness.scenario import Scenario, Spin  # noqa: E402
 from harness.trajectory import Trajectory  # noqa: E402
@@ -113,79 +113,6 @@ def lockstep_speed(tmp: Path) -> list[dict]:
     return rows
 
 
-class WallProbe:
-    """Wall-clock probes on a realtime run: when each horizontal scan left, when each setpoint
-    arrived, and when each ATTITUDE went to the navigator."""
-
-    def __init__(self) -> None:
-        self.scans: list[float] = []
-        self.setpoints: list[float] = []
-        self.attitudes: list[float] = []
-        self._parser = mavlink.MAVLink(None)
-        self._parser.robust_parsing = True
-
-    def attach(self, rig: Rig) -> None:
-        on_scan, on_msg = rig.lidar_h.on_scan_written, rig.stub.on_companion_message
-        link = rig.stub.links[0].link
-        tap = link.tap
-
-        def scan(dev: object, now: float) -> None:
-            self.scans.append(time.monotonic())
-            on_scan(dev, now)
-
-        def msg(m: mavlink.MAVLink_message, now: float) -> None:
-            if m.get_type() == "SET_POSITION_TARGET_LOCAL_NED":
-                self.setpoints.append(time.monotonic())
-            on_msg(m, now)
-
-        def raw(direction: str, data: bytes, now: float) -> None:
-            if direction == "tx":
-                for m in self._parser.parse_buffer(data) or []:
-                    if m.get_type() == "ATTITUDE":
-                        self.attitudes.append(time.monotonic())
-            tap(direction, data, now)
-
-        rig.lidar_h.on_scan_written = scan
-        rig.stub.on_companion_message = msg
-        link.tap = raw
-
-    def figures(self, nominal_s: float) -> dict:
-        periods = np.diff(self.scans) * 1000
-        sp = np.asarray(self.setpoints)
-        lat = []
-        for t in self.scans:
-            i = np.searchsorted(sp, t)
-            if i < len(sp):
-                lat.append((sp[i] - t) * 1000)
-        att = np.asarray(self.attitudes)
-        rate = (len(att) - 1) / (att[-1] - att[0]) if len(att) > 1 else math.nan
-        return {
-            "scans": len(self.scans),
-            "period_p50_ms": float(np.median(periods)) if len(periods) else math.nan,
-            "jitter_p50_ms": float(np.median(np.abs(periods - nominal_s * 1000))) if len(periods) else math.nan,
-            "jitter_p99_ms": float(np.percentile(np.abs(periods - nominal_s * 1000), 99)) if len(periods) else math.nan,
-            "attitude_hz": rate,
-            "latency_p50_ms": float(np.median(lat)) if lat else math.nan,
-            "latency_p99_ms": float(np.percentile(lat, 99)) if lat else math.nan,
-        }
-
-
-def realtime(tmp: Path) -> list[dict]:
-    rows = []
-    hop = find_scenario(REPO / "tests" / "e2e" / "data" / "hop.toml")
-    for rate, skip in ((40, 0), (10, 3)):
-        sc = dataclasses.replace(hop, devices=dataclasses.replace(
-            hop.devices, lidar_h=dataclasses.replace(hop.devices.lidar_h, skip=skip)))
-        probe = WallProbe()
-        res = _run(sc, None, tmp / f"rt-{rate}", mode="realtime", probe=probe.attach)
-        f = probe.figures((skip + 1) * 0.025)
-        rows.append({"rate_hz": rate, "passed": res.passed, **f})
-        print(f"  realtime {rate} Hz: period p50 {f['period_p50_ms']:.2f} ms, jitter p50/p99 "
-              f"{f['jitter_p50_ms']:.2f}/{f['jitter_p99_ms']:.2f} ms, attitude {f['attitude_hz']:.1f} Hz, "
-              f"scan-to-setpoint p50/p99 {f['latency_p50_ms']:.2f}/{f['latency_p99_ms']:.2f} ms", flush=True)
-    return rows
-
-
 def criterion() -> str:
     r = subprocess.run(["cargo", "bench", "--locked", "--bench", "localize"], cwd=REPO / "nav",
                        capture_output=True, text=True)
@@ -218,7 +145,7 @@ def main() -> int:
         print("lockstep speed ...", flush=True)
         ls = lockstep_speed(tmp)
         print("realtime ...", flush=True)
-        rt = realtime(tmp)
+        rt = bench_realtime.run_all(tmp)
 
     def mean(nav: str, key: str, yaw: str | None = None) -> float:
         v = [r[key] for r in eo if r["navigator"] == nav and (yaw is None or r["yaw"] == yaw) and math.isfinite(r[key])]
@@ -267,15 +194,7 @@ def main() -> int:
         *_table(ls, [("scenario", "scenario", ""), ("simulated s", "sim_s", ".1f"), ("wall s", "wall_s", ".1f"),
                      ("speed x", "speed", ".1f"), ("passed", "passed", ""), ("orthonav cost median ms", "cost_ms", ".3f")]),
         "",
-        "## The harness in real time (hop scenario)",
-        "",
-        *_table(rt, [("scan rate Hz", "rate_hz", "d"), ("scans", "scans", "d"), ("period p50 ms", "period_p50_ms", ".2f"),
-                     ("jitter p50 ms", "jitter_p50_ms", ".2f"), ("jitter p99 ms", "jitter_p99_ms", ".2f"),
-                     ("attitude Hz", "attitude_hz", ".1f"), ("scan to setpoint p50 ms", "latency_p50_ms", ".2f"),
-                     ("scan to setpoint p99 ms", "latency_p99_ms", ".2f")]),
-        "",
-        "Jitter: |period - nominal| of the wall times at which the emulator wrote each horizontal scan. "
-        "Latency: from that write to the arrival of the navigator's next setpoint at the stub.",
+        *bench_realtime.section(rt, started),
     ]
     out = REPO / "docs" / "BENCHMARKS.md"
     out.write_text("\n".join(doc) + "\n")

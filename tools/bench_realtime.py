@@ -1,9 +1,11 @@
 """The harness in real time: does a scan leave on its period, and how soon does the answer come?
 
 Flies the hop scenario in `realtime` at 40 Hz, idle and with another process keeping one core
-busy (`tools/load.py`), through both output paths: `emitter` (the loop runs ahead, a thread
-writes each port's bytes at their time, emulators/emitter.py) and `loop` (what came before:
-the loop writes when it gets to each write). Each pair of (path, load) is two flights:
+busy (`tools/load.py`), through the output paths: `emitter` (the loop runs ahead, a thread
+writes each port's bytes at their time, emulators/emitter.py, in the SCHED_FIFO class where the
+machine permits it), `emitter-normal` (the same at normal priority, what most machines give)
+and `loop` (what came before: the loop writes when it gets to each write). Each pair of (path,
+load) is two flights:
 
 - reader side: `tools/rt_reader.py` is the navigator (an estimate-only flight, the harness
   flies); it stamps the read that completed each scan and each ATTITUDE: period jitter and the
@@ -12,10 +14,14 @@ the loop writes when it gets to each write). Each pair of (path, load) is two fl
   bytes are readable by then) and as each setpoint was read by the stub: scan-to-setpoint
   latency, and jitter on the write side.
 
+During the reader-side flight a bare process sleeps to its own 25 ms deadlines
+(`rt_reader.py --floor`): how late it wakes is what the machine allows anyone at that moment
+(the machine is shared; its load average is printed too).
+
 Every stamp is `time.monotonic_ns` (CLOCK_MONOTONIC, shared by the processes). Nothing here is
 asserted: it prints, and with `--write` replaces its section of docs/BENCHMARKS.md.
 
-    python tools/bench_realtime.py [--write] [--paths emitter,loop] [--loads idle,load]
+    python tools/bench_realtime.py [--write] [--paths emitter,emitter-normal,loop] [--loads idle,load]
 """
 
 from __future__ import annotations
@@ -25,6 +31,7 @@ import dataclasses
 import json
 import math
 import os
+import subprocess
 import sys
 import tempfile
 import time
@@ -49,6 +56,8 @@ PERIOD_MS = 25.0  # 40 Hz
 ATTITUDE_HZ = 100.0  # the stub's companion rate (emulators/pixhawk/streams.py)
 READER = f"{sys.executable} {REPO / 'tools' / 'rt_reader.py'} --lidar-h {{lidar_h}} " \
          "--mavlink {mavlink} --out {workdir}/stamps.json"
+PATHS = ("emitter", "emitter-normal", "loop")
+LOADS = ("idle", "load")
 # The figures docs/BENCHMARKS.md showed before the emitter (2026-12-13, loop path, idle, stamped
 # in the scan hook rather than as the bytes left).
 BEFORE = {"jitter_p50_ms": 0.91, "jitter_p99_ms": 6.62, "attitude_hz": 100.0,
@@ -83,9 +92,8 @@ class WriteProbe:
     def attach(self, rig: Rig) -> None:
         self._lidar = rig.lidar_h.port
         self._mav = rig.stub.links[0].link.port
+        self.priority = _detach_only(self.path)(rig)
         if self.path == "loop":
-            unpace(rig.loop, rig.paced_ports, rig.emitter)
-            rig.emitter = None
             # The loop path writes and then taps, in the loop's thread: stamp at the tap.
             for port in (self._lidar, self._mav):
                 port.tap = _stamping(port.tap, lambda d, t, p=port: self._written(p, d, t))
@@ -131,31 +139,52 @@ def _latency(scans: list[int], setpoints: list[int]) -> dict:
     return {"latency_p50_ms": float(np.median(lat)), "latency_p99_ms": float(np.percentile(lat, 99))}
 
 
-def _detach_only(path: str) -> Callable[[Rig], None]:
-    def attach(rig: Rig) -> None:
+def _detach_only(path: str) -> Callable[[Rig], str]:
+    """The probe that takes the emitter off for the `loop` path; it says the emitter's
+    scheduling (known once its thread runs)."""
+    def attach(rig: Rig) -> str:
         if path == "loop":
             unpace(rig.loop, rig.paced_ports, rig.emitter)
             rig.emitter = None
+            return "-"
+        return f"{rig.emitter.priority}{'' if rig.emitter.native else ', Python writer'}"
     return attach
+
+
+def _floor_p99(path: Path) -> float:
+    late = np.asarray(json.loads(path.read_text())["late_ns"], dtype=np.int64) / 1e6
+    return float(np.percentile(late, 99)) if len(late) else math.nan
 
 
 def measure(path: str, load: str, tmp: Path) -> dict:
     """One (path, load) pair: the reader-side flight and the orthonav flight."""
     out = tmp / f"{path}-{load}"
+    out.mkdir(parents=True)
     sc = hop()
     reader_sc = dataclasses.replace(sc, estimate_only=True)
-    probe = WriteProbe(path)
+    probe = WriteProbe(path.split("-")[0])
+    os.environ["HIL_EMITTER_PRIORITY"] = "normal" if path == "emitter-normal" else "fifo"
+    loadavg = os.getloadavg()[0]
     with Load(procs=1) if load == "load" else _nothing():
-        run_scenario(reader_sc, RunOptions(nav=READER, out=out / "reader", quiet=True, golden=False,
-                                           mode="realtime", probe=_detach_only(path)))
+        floor = subprocess.Popen([sys.executable, str(REPO / "tools" / "rt_reader.py"), "--floor",
+                                  "--out", str(out / "floor.json")])
+        try:
+            run_scenario(reader_sc, RunOptions(nav=READER, out=out / "reader", quiet=True,
+                                               golden=False, mode="realtime",
+                                               probe=_detach_only(path.split("-")[0])))
+        finally:
+            floor.terminate()
+            floor.wait()
         res = run_scenario(sc, RunOptions(out=out / "orthonav", quiet=True, golden=False,
                                           mode="realtime", probe=probe.attach))
+    os.environ.pop("HIL_EMITTER_PRIORITY")
     stamps = json.loads((out / "reader" / "nav" / "stamps.json").read_text())
     reader = _jitter(stamps["scans"], PERIOD_MS)
     written = _jitter(probe.scans, PERIOD_MS)
     att = _rate_hz(stamps["attitudes"])
     row = {
-        "path": path, "load": load, "passed": res.passed,
+        "path": path, "load": load, "passed": res.passed, "priority": probe.priority,
+        "loadavg": loadavg, "floor_p99_ms": _floor_p99(out / "floor.json"),
         "scans": len(stamps["scans"]), **reader,
         "written_jitter_p99_ms": written["jitter_p99_ms"],
         "attitude_hz": att, "attitude_err_pct": abs(att - ATTITUDE_HZ) / ATTITUDE_HZ * 100,
@@ -166,7 +195,9 @@ def measure(path: str, load: str, tmp: Path) -> dict:
           f"{row['jitter_p99_ms']:.3f} max {row['jitter_max_ms']:.2f} ms, written p99 "
           f"{row['written_jitter_p99_ms']:.3f} ms, attitude {att:.2f} Hz, scan to setpoint p50 "
           f"{row['latency_p50_ms']:.2f} p99 {row['latency_p99_ms']:.2f} ms "
-          f"({row['scans']} scans, orthonav {'passed' if res.passed else 'FAILED'})", flush=True)
+          f"({row['scans']} scans, orthonav {'passed' if res.passed else 'FAILED'}; emitter "
+          f"{row['priority']}; load average {loadavg:.1f}, bare sleeper p99 "
+          f"{row['floor_p99_ms']:.2f} ms)", flush=True)
     return row
 
 
@@ -178,41 +209,49 @@ class _nothing:
         return None
 
 
-def run_all(tmp: Path, paths: tuple[str, ...] = ("emitter", "loop"),
-            loads: tuple[str, ...] = ("idle", "load")) -> list[dict]:
+def run_all(tmp: Path, paths: tuple[str, ...] = PATHS, loads: tuple[str, ...] = LOADS) -> list[dict]:
     return [measure(p, ld, tmp) for ld in loads for p in paths]
 
 
 def section(rows: list[dict], started: str) -> list[str]:
     """The markdown section of docs/BENCHMARKS.md."""
     head = ("| path | load | scans | jitter p50 ms | jitter p99 ms | jitter max ms | written jitter p99 ms "
-            "| attitude Hz | attitude error % | scan to setpoint p50 ms | scan to setpoint p99 ms |")
+            "| attitude Hz | attitude error % | scan to setpoint p50 ms | scan to setpoint p99 ms "
+            "| emitter thread | load average | bare sleeper p99 ms |")
     out = [SECTION, "", f"Measured by `make bench` (`tools/bench_realtime.py`) on {started}.", "",
-           head, "|" + "---|" * 11]
+           head, "|" + "---|" * 14]
     for r in rows:
         out.append(f"| {r['path']} | {r['load']} | {r['scans']} | {r['jitter_p50_ms']:.3f} | "
                    f"{r['jitter_p99_ms']:.3f} | {r['jitter_max_ms']:.2f} | {r['written_jitter_p99_ms']:.3f} | "
                    f"{r['attitude_hz']:.2f} | {r['attitude_err_pct']:.2f} | {r['latency_p50_ms']:.2f} | "
-                   f"{r['latency_p99_ms']:.2f} |")
+                   f"{r['latency_p99_ms']:.2f} | {r['priority']} | {r['loadavg']:.1f} | "
+                   f"{r['floor_p99_ms']:.2f} |")
     b = BEFORE
     out.append(f"| before (2026-12-13) | idle | 494 | {b['jitter_p50_ms']:.2f} | {b['jitter_p99_ms']:.2f} | "
-               f"| | {b['attitude_hz']:.1f} | | {b['latency_p50_ms']:.2f} | {b['latency_p99_ms']:.2f} |")
+               f"| | {b['attitude_hz']:.1f} | | {b['latency_p50_ms']:.2f} | {b['latency_p99_ms']:.2f} | | | |")
     out += [
         "",
         "Targets at 40 Hz with another process keeping one core busy: jitter p99 <= 1 ms, attitude "
         "within 1 % of 100 Hz, scan to setpoint p99 <= 3 ms.",
         "",
-        "- path `emitter`: the loop runs 10 ms ahead of the wall and a thread writes each port's "
-        "bytes at their time (absolute-deadline sleep, 150 us spin, switch interval 0.2 ms, heap "
-        "frozen out of GC; emulators/emitter.py). Path `loop`: the same flight with the emitter "
-        "taken off, the loop writing as it gets to each write (what came before).",
+        "- path `emitter`: the loop runs 15 ms ahead of the wall and a thread writes each port's "
+        "bytes at their time: an absolute-deadline sleep, a 100 us spin and the writes in a C "
+        "helper called without the interpreter lock (emulators/pace_write.c), the heap frozen out "
+        "of GC, the thread in SCHED_FIFO 1 where permitted (column `emitter thread`; here the "
+        "harness runs as root). `emitter-normal`: the same, declining SCHED_FIFO "
+        "(`HIL_EMITTER_PRIORITY=normal`), as on a machine that does not permit it. `loop`: the "
+        "same flight with the emitter taken off, the loop writing as it gets to each write (what "
+        "came before).",
         "- jitter: |period - 25 ms| between consecutive scans, stamped by a client "
         "(`tools/rt_reader.py`) at the read that completed each scan message; written jitter: the "
         "same from stamps taken as each write of a scan returned, in the orthonav flight.",
         "- attitude: ATTITUDE messages per second at that client. Scan to setpoint: from the "
         "return of a scan's write to the stub's read of the next setpoint orthonav sent.",
-        "- load: `tools/load.py` with one spinning process, at normal priority (no `nice`, no "
-        "realtime scheduling class). The machine is shared, so idle means no load of ours.",
+        "- load: `tools/load.py` with one spinning process, at normal priority (not niced). The "
+        "machine is shared with other work, so idle means no load of ours: the load average "
+        "(1 min, at the start of the pair) and a bare process sleeping to its own 25 ms deadlines "
+        "at the same time (`rt_reader.py --floor`, normal priority, how late it woke, p99) say "
+        "what the machine allowed at the time.",
         "- before: the figures this file showed before the emitter, stamped in the scan hook (when "
         "the emulator thought it wrote), not as the bytes left.",
     ]
@@ -234,14 +273,14 @@ def write_section(lines: list[str], doc: Path = REPO / "docs" / "BENCHMARKS.md")
 def main(argv: list[str]) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--write", action="store_true", help="replace the section of docs/BENCHMARKS.md")
-    ap.add_argument("--paths", default="emitter,loop")
-    ap.add_argument("--loads", default="idle,load")
+    ap.add_argument("--paths", default=",".join(PATHS))
+    ap.add_argument("--loads", default=",".join(LOADS))
     args = ap.parse_args(argv)
     paths, loads = tuple(args.paths.split(",")), tuple(args.loads.split(","))
-    bad = [p for p in paths if p not in ("emitter", "loop")] + [x for x in loads if x not in ("idle", "load")]
+    bad = [p for p in paths if p not in PATHS] + [x for x in loads if x not in LOADS]
     if bad:
-        print(f"bench_realtime: unknown {', '.join(bad)} (paths: emitter, loop; loads: idle, load)",
-              file=sys.stderr)
+        print(f"bench_realtime: unknown {', '.join(bad)} (paths: {', '.join(PATHS)}; loads: "
+              f"{', '.join(LOADS)})", file=sys.stderr)
         return 2
     started = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())
     print(f"realtime at 40 Hz, {os.cpu_count()} cores ...", flush=True)

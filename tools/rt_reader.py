@@ -4,7 +4,12 @@ stamps (`time.monotonic_ns`, the harness's wall clock) the read that completed e
 and the read that carried each ATTITUDE. It localizes nothing; run it in an estimate-only
 scenario (the harness flies). On SIGTERM it writes the stamps as JSON to `--out` and exits.
 
+With `--floor` it opens nothing: it sleeps to deadlines 25 ms apart, as a bare process with
+nothing else to do, and writes how late it woke (ns) for each: what this machine's scheduler
+allows anyone at that moment.
+
     python tools/rt_reader.py --lidar-h PATH --mavlink PATH --out stamps.json
+    python tools/rt_reader.py --floor --out lateness.json
 """
 
 from __future__ import annotations
@@ -31,14 +36,19 @@ def _open(path: str) -> int:
 
 def main(argv: list[str]) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--lidar-h", required=True)
-    ap.add_argument("--mavlink", required=True)
+    ap.add_argument("--lidar-h")
+    ap.add_argument("--mavlink")
+    ap.add_argument("--floor", action="store_true")
     ap.add_argument("--out", required=True)
     args = ap.parse_args(argv)
+    stop: list[int] = []
+    signal.signal(signal.SIGTERM, lambda *_: stop.append(1))
+    if args.floor:
+        return floor(args.out, stop)
+    if not (args.lidar_h and args.mavlink):
+        ap.error("--lidar-h and --mavlink are needed (or --floor)")
     scans: list[int] = []
     attitudes: list[int] = []
-    stop = []
-    signal.signal(signal.SIGTERM, lambda *_: stop.append(1))
     lidar, mav = _open(args.lidar_h), _open(args.mavlink)
     parser = mavlink.MAVLink(None)
     parser.robust_parsing = True
@@ -68,6 +78,22 @@ def main(argv: list[str]) -> int:
                         attitudes.append(t)
     with open(args.out, "w") as f:
         json.dump({"scans": scans, "attitudes": attitudes}, f)
+    return 0
+
+
+def floor(out: str, stop: list[int], period_ns: int = 25_000_000) -> int:
+    late: list[int] = []
+    t0 = time.monotonic_ns()
+    k = 0
+    while not stop:
+        k += 1
+        deadline = t0 + k * period_ns
+        wait = (deadline - time.monotonic_ns()) / 1e9
+        if wait > 0:
+            time.sleep(wait)
+        late.append(time.monotonic_ns() - deadline)
+    with open(out, "w") as f:
+        json.dump({"late_ns": late}, f)
     return 0
 
 
