@@ -37,13 +37,12 @@ import time
 from collections import deque
 from collections.abc import Callable, Hashable, Iterable
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Protocol
 
 from emulators import pacewrite
 
 if TYPE_CHECKING:
     from emulators.loop import EventLoop
-    from emulators.pty import PtyPort
 
 # Wall seconds the loop runs ahead of the clock in the realtime modes: enough for a step of the
 # plant, both scans and the recording at one instant on a busy machine.
@@ -282,7 +281,13 @@ class Emitter:
                         self._push(line.items[0][0], key)
 
 
-def pace(loop: EventLoop, ports: Iterable[PtyPort], lead_s: float = LEAD_S) -> Emitter:
+class PacedPort(Protocol):
+    """A port that hands its writes to `emitter` while one is set (`pty.PtyPort`)."""
+
+    emitter: Emitter | None
+
+
+def pace(loop: EventLoop, ports: Iterable[PacedPort], lead_s: float = LEAD_S) -> Emitter:
     """Realtime modes: `ports` write through one started emitter, and `loop` runs `lead_s`
     ahead of the wall so that what they write is ready before its time."""
     if loop.mode == "lockstep":
@@ -294,7 +299,7 @@ def pace(loop: EventLoop, ports: Iterable[PtyPort], lead_s: float = LEAD_S) -> E
     return emitter
 
 
-def unpace(loop: EventLoop, ports: Iterable[PtyPort], emitter: Emitter) -> None:
+def unpace(loop: EventLoop, ports: Iterable[PacedPort], emitter: Emitter) -> None:
     """Back to writing from the loop as it gets to each write (what waits goes out now), and
     the emitter's thread ended."""
     for port in ports:

@@ -4,7 +4,8 @@ standalone emulator (and `hil devices`) ends, so a Ctrl-C or a `kill` always rem
     serve(loop, [dev.close, loop.close], ready=print_ready_line)
 
 `ready` runs once the handlers are in place (a parent that signals as soon as it reads the ready
-line must find them there). To catch signals while the devices are still being built too, enter
+line must find them there). The ptys in `paced` write through an emitter while served (each
+write at its own time, emulators/emitter.py); it ends after the closers. To catch signals while the devices are still being built too, enter
 `StopSignals` first and hand it over:
 
     with StopSignals() as stop:
@@ -18,7 +19,9 @@ import signal
 from collections.abc import Callable, Sequence
 from types import FrameType, TracebackType
 
+from emulators.emitter import pace
 from emulators.loop import EventLoop
+from emulators.pty import PtyPort
 
 SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
@@ -52,18 +55,24 @@ class StopSignals:
 
 
 def serve(loop: EventLoop, closers: Sequence[Callable[[], None]] = (), *,
-          stop: StopSignals | None = None, ready: Callable[[], None] | None = None) -> None:
+          stop: StopSignals | None = None, ready: Callable[[], None] | None = None,
+          paced: Sequence[PtyPort] = ()) -> None:
     """Call `ready()`, run `loop` until a stop signal, then call `closers` in order (also if
     `ready` or the loop raised). With `stop` given its handlers are the caller's (entered already);
     otherwise they are installed for the call and restored after the closers ran."""
     if stop is None:
         with StopSignals() as own:
-            serve(loop, closers, stop=own, ready=ready)
+            serve(loop, closers, stop=own, ready=ready, paced=paced)
         return
+    emitter = pace(loop, paced) if paced and loop.mode != "lockstep" else None
     try:
         if ready is not None:
             ready()
         loop.run(stop=stop)
     finally:
-        for close in closers:
-            close()
+        try:
+            for close in closers:
+                close()
+        finally:
+            if emitter is not None:
+                emitter.stop()

@@ -14,6 +14,7 @@ import sys
 from emulators.loop import EventLoop
 from emulators.pixhawk.stub import PixhawkStub
 from emulators.pixhawk.vehicle import Vehicle
+from emulators.pty import PtyPort
 from emulators.serve import serve
 
 
@@ -65,7 +66,8 @@ def main(argv: list[str] | None = None) -> int:
         print(json.dumps({"pixhawk": stub.describe(), "position_source": args.position_source}),
               flush=True)
 
-    serve(loop, [stub.close, loop.close], ready=ready)
+    ptys = [p for lk in stub.links if isinstance(p := getattr(lk.link, "port", None), PtyPort)]
+    serve(loop, [stub.close, loop.close], ready=ready, paced=ptys)
     return 0
 
 

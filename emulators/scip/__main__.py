@@ -18,6 +18,7 @@ import sys
 from collections.abc import Sequence
 
 from emulators.loop import EventLoop, SimClock
+from emulators.pty import PtyPort
 from emulators.scip.device import ScipDevice
 from emulators.scip.models import MODELS
 from emulators.scip.room import DefaultRoom
@@ -83,7 +84,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             line["url"] = dev.port.path
         print(json.dumps(line), flush=True)
 
-    serve(loop, [dev.close, loop.close], ready=ready)
+    serve(loop, [dev.close, loop.close], ready=ready,
+          paced=[dev.port] if isinstance(dev.port, PtyPort) else [])
     return 0
 
 
