@@ -140,10 +140,13 @@ class Rig:
                 port.batch = self._out_batch
         self.loop.add_flush(self._out_batch.flush)
         # Realtime: each port's output leaves at its own time from the emitter's thread, the
-        # loop running ahead to have it ready (emulators/emitter.py). Lockstep has no wall time.
-        self.paced_ports = [p for p in (self.lidar_h.port, self.lidar_v.port,
-                                        getattr(self.stub.links[0].link, "port", None))
-                            if isinstance(p, PtyPort)]
+        # loop running ahead to have it ready (emulators/emitter.py). Lockstep has no wall time;
+        # other transports (TCP, UDP, a serial device) write as the loop gets to them, so with
+        # any of them there is no lead, or their bytes would leave early.
+        ports = [self.lidar_h.port, self.lidar_v.port,
+                 *(getattr(lk.link, "port", None) for lk in self.stub.links)]
+        self.paced_ports = [p for p in ports if isinstance(p, PtyPort)]
+        self._pace = not self.lockstep and len(self.paced_ports) == len(ports)
         # The plant's steps between other events run in one iteration while the session would
         # see nothing to act on (see `_unobserved`).
         self._mission_done_seen = False
@@ -160,7 +163,7 @@ class Rig:
         self.loop.add(self.faults)
         self.loop.add(Periodic(1.0 / TRUTH_RATE_HZ, self._sample))
         self._record_world()
-        self.emitter = None if self.lockstep else pace(self.loop, self.paced_ports)  # last: a thread
+        self.emitter = pace(self.loop, self.paced_ports) if self._pace else None  # last: a thread
 
     # --- hooks ---------------------------------------------------------------------------------
 
