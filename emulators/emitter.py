@@ -50,6 +50,11 @@ LEAD_S = 0.015
 SPIN_NS = 100_000  # the last stretch before a deadline is spun, not slept
 COMMIT_NS = 2_000_000  # this long before a deadline the thread hands the write to `write_at`
 SWITCH_INTERVAL_S = 0.0002
+# SCHED_FIFO priorities where the machine permits them: the emitter's thread by default
+# (`HIL_EMITTER_PRIORITY=normal` declines), the loop's thread only when asked
+# (`HIL_LOOP_PRIORITY=fifo`: it then takes the CPU it needs from normal work, the navigator's
+# included). The emitter is above the loop, so it preempts it at a deadline.
+EMITTER_PRIORITY, LOOP_PRIORITY = 2, 1
 
 Written = Callable[[Hashable, bytes, int], None]  # key, the bytes, monotonic_ns after writing
 
@@ -86,6 +91,7 @@ class Emitter:
         self._stopping = False
         self._thread: threading.Thread | None = None
         self.priority = "normal"  # the thread's scheduling once it runs (pacewrite.prepare_thread)
+        self.loop_priority = "normal"  # the loop's thread, while paced (`pace`)
         self.native = pacewrite.NATIVE
         self.late_ns_max = 0  # the latest a write went out after its deadline
 
@@ -113,6 +119,9 @@ class Emitter:
         _tune_interpreter(-1)
         os.close(self._wake_r)
         os.close(self._wake_w)
+        if self.loop_priority != "normal":
+            pacewrite.normal_thread()  # called from the loop's thread, which `pace` raised
+            self.loop_priority = "normal"
 
     @property
     def running(self) -> bool:
@@ -225,7 +234,8 @@ class Emitter:
         return 0
 
     def _run(self, ready: threading.Event) -> None:
-        self.priority = pacewrite.prepare_thread()
+        self.priority = pacewrite.prepare_thread(
+            EMITTER_PRIORITY, os.environ.get("HIL_EMITTER_PRIORITY", "fifo"))
         ready.set()
         while True:
             with self._cond:
@@ -296,6 +306,8 @@ def pace(loop: EventLoop, ports: Iterable[PacedPort], lead_s: float = LEAD_S) ->
     for port in ports:
         port.emitter = emitter
     loop.lead_s = lead_s
+    emitter.loop_priority = pacewrite.prepare_thread(
+        LOOP_PRIORITY, os.environ.get("HIL_LOOP_PRIORITY", "normal"))
     return emitter
 
 

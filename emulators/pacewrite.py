@@ -7,8 +7,8 @@ and the clock (`time.monotonic_ns`) as the last returned. The native helper
 Python's interpreter lock; without it the same is done in Python, where a thread that wakes on
 time may still wait for the lock (`NATIVE` says which is in use).
 
-`prepare_thread()` shortens the calling thread's timer slack and, where the machine permits it,
-puts it in the SCHED_FIFO class; it says what it got.
+`prepare_thread(priority, ask)` shortens the calling thread's timer slack and, where the machine
+permits it and `ask` is "fifo", puts it in the SCHED_FIFO class; it says what it got.
 """
 
 from __future__ import annotations
@@ -70,18 +70,27 @@ def _write_at_python(writes: Writes, deadline_ns: int, spin_ns: int) -> tuple[li
     return results, time.monotonic_ns()
 
 
-def prepare_thread() -> str:
-    """Fine timer slack for the calling thread, and SCHED_FIFO at the lowest priority where
-    permitted (root, CAP_SYS_NICE or an RLIMIT_RTPRIO; `HIL_EMITTER_PRIORITY=normal` declines
-    it). Returns the scheduling it runs with: "SCHED_FIFO 1" or "normal"."""
+def prepare_thread(priority: int, ask: str) -> str:
+    """Fine timer slack for the calling thread, and SCHED_FIFO at `priority` where permitted
+    (root, CAP_SYS_NICE or an RLIMIT_RTPRIO) and `ask` is "fifo". Returns the scheduling it runs
+    with: "SCHED_FIFO n" or "normal"."""
     try:
         ctypes.CDLL(None).prctl(_PR_SET_TIMERSLACK, 1000, 0, 0, 0)
     except (OSError, AttributeError):
         pass
-    if os.environ.get("HIL_EMITTER_PRIORITY", "fifo") == "fifo" and hasattr(os, "SCHED_FIFO"):
+    if ask == "fifo" and hasattr(os, "SCHED_FIFO"):
         try:
-            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(1))  # 0: this thread
-            return "SCHED_FIFO 1"
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))  # 0: this thread
+            return f"SCHED_FIFO {priority}"
         except OSError:
             pass
     return "normal"
+
+
+def normal_thread() -> None:
+    """The calling thread back in the normal class (after `prepare_thread`)."""
+    if hasattr(os, "SCHED_OTHER"):
+        try:
+            os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
+        except OSError:
+            pass

@@ -3,9 +3,9 @@
 Flies the hop scenario in `realtime` at 40 Hz, idle and with another process keeping one core
 busy (`tools/load.py`), through the output paths: `emitter` (the loop runs ahead, a thread
 writes each port's bytes at their time, emulators/emitter.py, in the SCHED_FIFO class where the
-machine permits it), `emitter-normal` (the same at normal priority, what most machines give)
-and `loop` (what came before: the loop writes when it gets to each write). Each pair of (path,
-load) is two flights:
+machine permits it), `emitter+fifo-loop` (the loop's thread in SCHED_FIFO too, when asked),
+`emitter-normal` (the same at normal priority, what most machines give) and `loop` (what came
+before: the loop writes when it gets to each write). Each pair of (path, load) is two flights:
 
 - reader side: `tools/rt_reader.py` is the navigator (an estimate-only flight, the harness
   flies); it stamps the read that completed each scan and each ATTITUDE: period jitter and the
@@ -21,7 +21,8 @@ During the reader-side flight a bare process sleeps to its own 25 ms deadlines
 Every stamp is `time.monotonic_ns` (CLOCK_MONOTONIC, shared by the processes). Nothing here is
 asserted: it prints, and with `--write` replaces its section of docs/BENCHMARKS.md.
 
-    python tools/bench_realtime.py [--write] [--paths emitter,emitter-normal,loop] [--loads idle,load]
+    python tools/bench_realtime.py [--write] [--paths emitter,emitter+fifo-loop,emitter-normal,loop]
+                                   [--loads idle,load]
 """
 
 from __future__ import annotations
@@ -56,7 +57,13 @@ PERIOD_MS = 25.0  # 40 Hz
 ATTITUDE_HZ = 100.0  # the stub's companion rate (emulators/pixhawk/streams.py)
 READER = f"{sys.executable} {REPO / 'tools' / 'rt_reader.py'} --lidar-h {{lidar_h}} " \
          "--mavlink {mavlink} --out {workdir}/stamps.json"
-PATHS = ("emitter", "emitter-normal", "loop")
+# Each path: whether the emitter stays on, and the scheduling asked for (emulators/emitter.py).
+PATHS = {
+    "emitter": ("emitter", {"HIL_EMITTER_PRIORITY": "fifo", "HIL_LOOP_PRIORITY": "normal"}),
+    "emitter+fifo-loop": ("emitter", {"HIL_EMITTER_PRIORITY": "fifo", "HIL_LOOP_PRIORITY": "fifo"}),
+    "emitter-normal": ("emitter", {"HIL_EMITTER_PRIORITY": "normal", "HIL_LOOP_PRIORITY": "normal"}),
+    "loop": ("loop", {"HIL_EMITTER_PRIORITY": "normal", "HIL_LOOP_PRIORITY": "normal"}),
+}
 LOADS = ("idle", "load")
 # The figures docs/BENCHMARKS.md showed before the emitter (2026-12-13, loop path, idle, stamped
 # in the scan hook rather than as the bytes left).
@@ -147,7 +154,8 @@ def _detach_only(path: str) -> Callable[[Rig], str]:
             unpace(rig.loop, rig.paced_ports, rig.emitter)
             rig.emitter = None
             return "-"
-        return f"{rig.emitter.priority}{'' if rig.emitter.native else ', Python writer'}"
+        loop = "" if rig.emitter.loop_priority == "normal" else f", loop {rig.emitter.loop_priority}"
+        return f"{rig.emitter.priority}{loop}{'' if rig.emitter.native else ', Python writer'}"
     return attach
 
 
@@ -162,8 +170,9 @@ def measure(path: str, load: str, tmp: Path) -> dict:
     out.mkdir(parents=True)
     sc = hop()
     reader_sc = dataclasses.replace(sc, estimate_only=True)
-    probe = WriteProbe(path.split("-")[0])
-    os.environ["HIL_EMITTER_PRIORITY"] = "normal" if path == "emitter-normal" else "fifo"
+    kind, env = PATHS[path]
+    probe = WriteProbe(kind)
+    os.environ.update(env)
     loadavg = os.getloadavg()[0]
     with Load(procs=1) if load == "load" else _nothing():
         floor = subprocess.Popen([sys.executable, str(REPO / "tools" / "rt_reader.py"), "--floor",
@@ -171,13 +180,14 @@ def measure(path: str, load: str, tmp: Path) -> dict:
         try:
             run_scenario(reader_sc, RunOptions(nav=READER, out=out / "reader", quiet=True,
                                                golden=False, mode="realtime",
-                                               probe=_detach_only(path.split("-")[0])))
+                                               probe=_detach_only(kind)))
         finally:
             floor.terminate()
             floor.wait()
         res = run_scenario(sc, RunOptions(out=out / "orthonav", quiet=True, golden=False,
                                           mode="realtime", probe=probe.attach))
-    os.environ.pop("HIL_EMITTER_PRIORITY")
+    for name in env:
+        os.environ.pop(name)
     stamps = json.loads((out / "reader" / "nav" / "stamps.json").read_text())
     reader = _jitter(stamps["scans"], PERIOD_MS)
     written = _jitter(probe.scans, PERIOD_MS)
@@ -209,7 +219,8 @@ class _nothing:
         return None
 
 
-def run_all(tmp: Path, paths: tuple[str, ...] = PATHS, loads: tuple[str, ...] = LOADS) -> list[dict]:
+def run_all(tmp: Path, paths: tuple[str, ...] = tuple(PATHS), loads: tuple[str, ...] = LOADS,
+            ) -> list[dict]:
     return [measure(p, ld, tmp) for ld in loads for p in paths]
 
 
@@ -237,8 +248,10 @@ def section(rows: list[dict], started: str) -> list[str]:
         "- path `emitter`: the loop runs 15 ms ahead of the wall and a thread writes each port's "
         "bytes at their time: an absolute-deadline sleep, a 100 us spin and the writes in a C "
         "helper called without the interpreter lock (emulators/pace_write.c), the heap frozen out "
-        "of GC, the thread in SCHED_FIFO 1 where permitted (column `emitter thread`; here the "
-        "harness runs as root). `emitter-normal`: the same, declining SCHED_FIFO "
+        "of GC, the thread in SCHED_FIFO 2 where permitted (column `emitter thread`; here the "
+        "harness runs as root). `emitter+fifo-loop`: the loop's thread in SCHED_FIFO 1 as well "
+        "(`HIL_LOOP_PRIORITY=fifo`, only when asked: it takes CPU from normal work, the "
+        "navigator's included). `emitter-normal`: declining SCHED_FIFO "
         "(`HIL_EMITTER_PRIORITY=normal`), as on a machine that does not permit it. `loop`: the "
         "same flight with the emitter taken off, the loop writing as it gets to each write (what "
         "came before).",
@@ -273,7 +286,7 @@ def write_section(lines: list[str], doc: Path = REPO / "docs" / "BENCHMARKS.md")
 def main(argv: list[str]) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--write", action="store_true", help="replace the section of docs/BENCHMARKS.md")
-    ap.add_argument("--paths", default=",".join(PATHS))
+    ap.add_argument("--paths", default=",".join(PATHS))  # the dict's keys
     ap.add_argument("--loads", default=",".join(LOADS))
     args = ap.parse_args(argv)
     paths, loads = tuple(args.paths.split(",")), tuple(args.loads.split(","))
