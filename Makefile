@@ -75,4 +75,4 @@ fuzz-parsers:
 	cd nav && ./target/release/examples/fuzz_parsers all 10000000 1
 
 clean:
-	rm -rf $(VENV) nav/target
+	rm -rf $(VENV) nav/target $(PACE_SO)

@@ -48,7 +48,7 @@ from load import Load  # noqa: E402
 from pymavlink.dialects.v20 import common as mavlink  # noqa: E402
 
 from emulators.emitter import unpace  # noqa: E402
-from harness.fixtures import REPO, find_scenario  # noqa: E402
+from harness.fixtures import DEFAULT_NAV, REPO, find_scenario  # noqa: E402
 from harness.rig import Rig  # noqa: E402
 from harness.run import RunOptions, run_scenario  # noqa: E402
 from harness.scenario import Scenario  # noqa: E402
@@ -57,12 +57,15 @@ PERIOD_MS = 25.0  # 40 Hz
 ATTITUDE_HZ = 100.0  # the stub's companion rate (emulators/pixhawk/streams.py)
 READER = f"{sys.executable} {REPO / 'tools' / 'rt_reader.py'} --lidar-h {{lidar_h}} " \
          "--mavlink {mavlink} --out {workdir}/stamps.json"
-# Each path: whether the emitter stays on, and the scheduling asked for (emulators/emitter.py).
+NORMAL = {"HIL_EMITTER_PRIORITY": "normal", "HIL_LOOP_PRIORITY": "normal"}
+# Each path: whether the emitter stays on, the scheduling the harness asks for
+# (emulators/emitter.py), and whether the client (the reader, orthonav) reads in SCHED_FIFO 1.
 PATHS = {
-    "emitter": ("emitter", {"HIL_EMITTER_PRIORITY": "fifo", "HIL_LOOP_PRIORITY": "normal"}),
-    "emitter+fifo-loop": ("emitter", {"HIL_EMITTER_PRIORITY": "fifo", "HIL_LOOP_PRIORITY": "fifo"}),
-    "emitter-normal": ("emitter", {"HIL_EMITTER_PRIORITY": "normal", "HIL_LOOP_PRIORITY": "normal"}),
-    "loop": ("loop", {"HIL_EMITTER_PRIORITY": "normal", "HIL_LOOP_PRIORITY": "normal"}),
+    "loop": ("loop", NORMAL, False),
+    "emitter-normal": ("emitter", NORMAL, False),
+    "emitter": ("emitter", {**NORMAL, "HIL_EMITTER_PRIORITY": "fifo"}, False),
+    "emitter-allfifo": ("emitter", {"HIL_EMITTER_PRIORITY": "fifo", "HIL_LOOP_PRIORITY": "fifo"},
+                        True),
 }
 LOADS = ("idle", "load")
 # The figures docs/BENCHMARKS.md showed before the emitter (2026-12-13, loop path, idle, stamped
@@ -159,6 +162,13 @@ def _detach_only(path: str) -> Callable[[Rig], str]:
     return attach
 
 
+def _chrt_permitted() -> bool:
+    try:
+        return subprocess.run(["chrt", "-f", "1", "true"], capture_output=True).returncode == 0
+    except OSError:
+        return False
+
+
 def _floor_p99(path: Path) -> float:
     late = np.asarray(json.loads(path.read_text())["late_ns"], dtype=np.int64) / 1e6
     return float(np.percentile(late, 99)) if len(late) else math.nan
@@ -170,21 +180,23 @@ def measure(path: str, load: str, tmp: Path) -> dict:
     out.mkdir(parents=True)
     sc = hop()
     reader_sc = dataclasses.replace(sc, estimate_only=True)
-    kind, env = PATHS[path]
+    kind, env, client_fifo = PATHS[path]
     probe = WriteProbe(kind)
     os.environ.update(env)
+    reader = READER + (" --fifo" if client_fifo else "")
+    nav = f"chrt -f 1 {DEFAULT_NAV}" if client_fifo and _chrt_permitted() else None
     loadavg = os.getloadavg()[0]
     with Load(procs=1) if load == "load" else _nothing():
         floor = subprocess.Popen([sys.executable, str(REPO / "tools" / "rt_reader.py"), "--floor",
                                   "--out", str(out / "floor.json")])
         try:
-            run_scenario(reader_sc, RunOptions(nav=READER, out=out / "reader", quiet=True,
+            run_scenario(reader_sc, RunOptions(nav=reader, out=out / "reader", quiet=True,
                                                golden=False, mode="realtime",
                                                probe=_detach_only(kind)))
         finally:
             floor.terminate()
             floor.wait()
-        res = run_scenario(sc, RunOptions(out=out / "orthonav", quiet=True, golden=False,
+        res = run_scenario(sc, RunOptions(nav=nav, out=out / "orthonav", quiet=True, golden=False,
                                           mode="realtime", probe=probe.attach))
     for name in env:
         os.environ.pop(name)
@@ -193,7 +205,10 @@ def measure(path: str, load: str, tmp: Path) -> dict:
     written = _jitter(probe.scans, PERIOD_MS)
     att = _rate_hz(stamps["attitudes"])
     row = {
-        "path": path, "load": load, "passed": res.passed, "priority": probe.priority,
+        "path": path, "load": load, "passed": res.passed,
+        "priority": probe.priority + ("" if not client_fifo else
+                                      f"; reader {stamps['priority']}, orthonav "
+                                      f"{'SCHED_FIFO 1' if nav else 'normal'}"),
         "loadavg": loadavg, "floor_p99_ms": _floor_p99(out / "floor.json"),
         "scans": len(stamps["scans"]), **reader,
         "written_jitter_p99_ms": written["jitter_p99_ms"],
@@ -228,7 +243,7 @@ def section(rows: list[dict], started: str) -> list[str]:
     """The markdown section of docs/BENCHMARKS.md."""
     head = ("| path | load | scans | jitter p50 ms | jitter p99 ms | jitter max ms | written jitter p99 ms "
             "| attitude Hz | attitude error % | scan to setpoint p50 ms | scan to setpoint p99 ms "
-            "| emitter thread | load average | bare sleeper p99 ms |")
+            "| scheduling | load average | bare sleeper p99 ms |")
     out = [SECTION, "", f"Measured by `make bench` (`tools/bench_realtime.py`) on {started}.", "",
            head, "|" + "---|" * 14]
     for r in rows:

@@ -39,10 +39,20 @@ def main(argv: list[str]) -> int:
     ap.add_argument("--lidar-h")
     ap.add_argument("--mavlink")
     ap.add_argument("--floor", action="store_true")
+    ap.add_argument("--fifo", action="store_true",
+                    help="read in SCHED_FIFO 1 where permitted (a prompt reader: the stamps then "
+                         "say when the bytes came, not when this process was scheduled)")
     ap.add_argument("--out", required=True)
     args = ap.parse_args(argv)
     stop: list[int] = []
     signal.signal(signal.SIGTERM, lambda *_: stop.append(1))
+    priority = "normal"
+    if args.fifo:
+        try:
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(1))
+            priority = "SCHED_FIFO 1"
+        except OSError:
+            pass
     if args.floor:
         return floor(args.out, stop)
     if not (args.lidar_h and args.mavlink):
@@ -77,7 +87,7 @@ def main(argv: list[str]) -> int:
                     if m.get_msgId() == mavlink.MAVLINK_MSG_ID_ATTITUDE:
                         attitudes.append(t)
     with open(args.out, "w") as f:
-        json.dump({"scans": scans, "attitudes": attitudes}, f)
+        json.dump({"scans": scans, "attitudes": attitudes, "priority": priority}, f)
     return 0
 
 
