@@ -94,6 +94,7 @@ class Emitter:
         self.loop_priority = "normal"  # the loop's thread, while paced (`pace`)
         self.native = pacewrite.NATIVE
         self.late_ns_max = 0  # the latest a write went out after its deadline
+        self.error: BaseException | None = None  # what ended the thread, if it failed
 
     # --- the loop's side ---------------------------------------------------------------------
 
@@ -130,6 +131,8 @@ class Emitter:
     def submit(self, key: Hashable, fd: int, data: bytes, now: float) -> None:
         """Write `data` to `fd` at the wall instant of simulated time `now`, after everything
         handed over for `key` before it."""
+        if self.error is not None:
+            raise RuntimeError(f"the emitter's thread failed: {self.error!r}") from self.error
         deadline = int(self._wall_at(now) * 1e9)
         with self._cond:
             line = self._lines.get(key)
@@ -237,6 +240,12 @@ class Emitter:
         self.priority = pacewrite.prepare_thread(
             EMITTER_PRIORITY, os.environ.get("HIL_EMITTER_PRIORITY", "fifo"))
         ready.set()
+        try:
+            self._serve()
+        except BaseException as e:  # noqa: BLE001 - handed to the loop's next submit
+            self.error = e
+
+    def _serve(self) -> None:
         while True:
             with self._cond:
                 if self._stopping:
@@ -250,12 +259,24 @@ class Emitter:
                 results, done = pacewrite.write_at(batch, deadline, self.spin_ns)
                 self._settle(results, done, deadline)
                 continue
-            wait = None if deadline == 0 else max(0.0, (deadline - COMMIT_NS - now) / 1e9)
-            readable, writable, _ = select.select([self._wake_r], blocked, [], wait)
-            if readable:
+            # poll, not select: descriptors of a busy process may be beyond select's 1024. Its
+            # millisecond timeout rounds down: an early wake only looks again.
+            wait_ms = -1 if deadline == 0 else max(0, (deadline - COMMIT_NS - now) // 1_000_000)
+            poller = select.poll()
+            poller.register(self._wake_r, select.POLLIN)
+            for fd in blocked:
+                poller.register(fd, select.POLLOUT)
+            ready = poller.poll(wait_ms)
+            if any(fd == self._wake_r for fd, _ in ready):
                 _drain(self._wake_r)
+            writable = [fd for fd, ev in ready if fd != self._wake_r and ev & select.POLLOUT]
             if writable:
                 self._unblock(writable)
+            # Hung up or failed and not writable: the client is gone, so what waits is dropped
+            # (trying again would spin; the port sees the hang-up too and starts afresh).
+            gone = [fd for fd, ev in ready if fd != self._wake_r and not ev & select.POLLOUT]
+            if gone:
+                self._drop_blocked(gone)
 
     def _settle(self, results: list[int], done: int, deadline: int) -> None:
         with self._cond:
@@ -281,6 +302,15 @@ class Emitter:
                     self._push(line.items[0][0], key)
             self._inflight.clear()
             self._cond.notify_all()
+
+    def _drop_blocked(self, fds: list[int]) -> None:
+        with self._cond:
+            for line in self._lines.values():
+                if line.blocked and line.fd in fds:
+                    line.dropped += line.pending
+                    line.items.clear()
+                    line.pending = 0
+                    line.blocked = False
 
     def _unblock(self, fds: list[int]) -> None:
         with self._cond:

@@ -179,3 +179,26 @@ def test_a_paced_port_hands_over_counts_and_drops_as_the_queue_did(tmp_path):
 def test_lockstep_is_never_paced():
     with pytest.raises(ValueError, match="lockstep"):
         pace(EventLoop(mode="lockstep"), [])
+
+
+def test_what_waits_for_a_client_that_hung_up_is_dropped_not_retried(emitter):
+    master, slave = os.openpty()
+    tty.setraw(slave)
+    os.set_blocking(master, False)
+    try:
+        emitter.submit("hup", master, b"z" * (512 * 1024), time.monotonic())
+        deadline = time.monotonic() + 5
+        while emitter.pending_bytes("hup") == 512 * 1024:  # the first part has gone into the pty
+            assert time.monotonic() < deadline, "nothing was written"
+            time.sleep(0.001)
+        os.close(slave)
+        slave = -1
+        while emitter.pending_bytes("hup"):
+            assert time.monotonic() < deadline, "the rest was neither written nor dropped"
+            time.sleep(0.001)
+        assert emitter.dropped_bytes("hup") > 0
+        assert emitter.error is None
+    finally:
+        os.close(master)
+        if slave >= 0:
+            os.close(slave)
