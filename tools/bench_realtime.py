@@ -36,6 +36,7 @@ import subprocess
 import sys
 import tempfile
 import time
+import tty
 from collections.abc import Callable
 from pathlib import Path
 
@@ -47,13 +48,14 @@ import numpy as np  # noqa: E402
 from load import Load  # noqa: E402
 from pymavlink.dialects.v20 import common as mavlink  # noqa: E402
 
-from emulators.emitter import unpace  # noqa: E402
+from emulators.emitter import Emitter, unpace  # noqa: E402
 from harness.fixtures import DEFAULT_NAV, REPO, find_scenario  # noqa: E402
 from harness.rig import Rig  # noqa: E402
 from harness.run import RunOptions, run_scenario  # noqa: E402
 from harness.scenario import Scenario  # noqa: E402
 
 PERIOD_MS = 25.0  # 40 Hz
+MD_ECHO = b"MD0000108000000\n"  # what rt_reader.py counts as a scan's first line
 ATTITUDE_HZ = 100.0  # the stub's companion rate (emulators/pixhawk/streams.py)
 READER = f"{sys.executable} {REPO / 'tools' / 'rt_reader.py'} --lidar-h {{lidar_h}} " \
          "--mavlink {mavlink} --out {workdir}/stamps.json"
@@ -226,6 +228,52 @@ def measure(path: str, load: str, tmp: Path) -> dict:
     return row
 
 
+def emitter_alone(priority: str, load: str, tmp: Path, seconds: float = 10.0) -> dict:
+    """The emitter with nothing else to do: a scan-sized message every 25 ms, handed over 200 ms
+    ahead of its time (so that this thread's own lateness does not count), written to a pty
+    whose other end `rt_reader.py` reads (in SCHED_FIFO 1 with `priority` fifo). What the
+    emitter itself keeps, apart from the loop's work."""
+    master, slave = os.openpty()
+    tty.setraw(slave)
+    os.set_blocking(master, False)
+    out = tmp / f"alone-{priority}-{load}.json"
+    msg = MD_ECHO + b"99b\n" + b"0" * 3200 + b"\n\n"
+    os.environ["HIL_EMITTER_PRIORITY"] = priority
+    with Load(procs=1) if load == "load" else _nothing():
+        reader = subprocess.Popen([sys.executable, str(REPO / "tools" / "rt_reader.py"), "--lidar-h",
+                                   os.ttyname(slave), "--out", str(out)]
+                                  + (["--fifo"] if priority == "fifo" else []))
+        emitter = Emitter(lambda t: t).start()
+        written: list[int] = []
+        emitter.on_written = lambda key, data, t: written.append(t)
+        try:
+            time.sleep(0.5)  # the reader opens the pty
+            t0 = time.monotonic() + 0.1
+            for k in range(int(seconds / 0.025)):
+                due = t0 + k * 0.025
+                time.sleep(max(0.0, due - 0.2 - time.monotonic()))
+                emitter.submit("scan", master, msg, due)
+            time.sleep(0.1)
+        finally:
+            got = emitter.priority
+            emitter.finish("scan")
+            emitter.stop()
+            reader.terminate()
+            reader.wait()
+            os.environ.pop("HIL_EMITTER_PRIORITY")
+            os.close(master)
+            os.close(slave)
+    stamps = json.loads(out.read_text())
+    row = {"priority": f"{got}; reader {stamps['priority']}", "load": load,
+           "scans": len(stamps["scans"]), **_jitter(stamps["scans"], PERIOD_MS),
+           "written_jitter_p99_ms": _jitter(written, PERIOD_MS)["jitter_p99_ms"]}
+    print(f"  emitter alone, {priority:6s} {load:4s}: jitter (reader) p50 {row['jitter_p50_ms']:.3f} "
+          f"p99 {row['jitter_p99_ms']:.3f} max {row['jitter_max_ms']:.2f} ms, written p99 "
+          f"{row['written_jitter_p99_ms']:.3f} ms ({row['priority']}; load average "
+          f"{os.getloadavg()[0]:.1f})", flush=True)
+    return row
+
+
 class _nothing:
     def __enter__(self) -> None:
         return None
@@ -235,12 +283,15 @@ class _nothing:
 
 
 def run_all(tmp: Path, paths: tuple[str, ...] = tuple(PATHS), loads: tuple[str, ...] = LOADS,
-            ) -> list[dict]:
-    return [measure(p, ld, tmp) for ld in loads for p in paths]
+            ) -> tuple[list[dict], list[dict]]:
+    """The flights, and the emitter alone (normal and fifo scheduling)."""
+    alone = [emitter_alone(pr, ld, tmp) for ld in loads for pr in ("normal", "fifo")]
+    return [measure(p, ld, tmp) for ld in loads for p in paths], alone
 
 
-def section(rows: list[dict], started: str) -> list[str]:
+def section(results: tuple[list[dict], list[dict]], started: str) -> list[str]:
     """The markdown section of docs/BENCHMARKS.md."""
+    rows, alone = results
     head = ("| path | load | scans | jitter p50 ms | jitter p99 ms | jitter max ms | written jitter p99 ms "
             "| attitude Hz | attitude error % | scan to setpoint p50 ms | scan to setpoint p99 ms "
             "| scheduling | load average | bare sleeper p99 ms |")
@@ -255,6 +306,13 @@ def section(rows: list[dict], started: str) -> list[str]:
     b = BEFORE
     out.append(f"| before (2026-12-13) | idle | 494 | {b['jitter_p50_ms']:.2f} | {b['jitter_p99_ms']:.2f} | "
                f"| | {b['attitude_hz']:.1f} | | {b['latency_p50_ms']:.2f} | {b['latency_p99_ms']:.2f} | | | |")
+    out += ["", "The emitter alone (nothing else in its process; a 3.2 kB message every 25 ms handed over "
+            "200 ms ahead, read on the pty's other end):", "",
+            "| scheduling | load | messages | jitter p50 ms | jitter p99 ms | jitter max ms "
+            "| written jitter p99 ms |", "|---|---|---|---|---|---|---|"]
+    out += [f"| {a['priority']} | {a['load']} | {a['scans']} | {a['jitter_p50_ms']:.3f} | "
+            f"{a['jitter_p99_ms']:.3f} | {a['jitter_max_ms']:.2f} | {a['written_jitter_p99_ms']:.3f} |"
+            for a in alone]
     out += [
         "",
         "Targets at 40 Hz with another process keeping one core busy: jitter p99 <= 1 ms, attitude "
@@ -313,8 +371,8 @@ def main(argv: list[str]) -> int:
     started = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())
     print(f"realtime at 40 Hz, {os.cpu_count()} cores ...", flush=True)
     with tempfile.TemporaryDirectory(prefix="hil-bench-rt-") as t:
-        rows = run_all(Path(t), paths, loads)
-    lines = section(rows, started)
+        results = run_all(Path(t), paths, loads)
+    lines = section(results, started)
     print("\n".join(lines))
     if args.write:
         write_section(lines)

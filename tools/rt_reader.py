@@ -55,18 +55,19 @@ def main(argv: list[str]) -> int:
             pass
     if args.floor:
         return floor(args.out, stop)
-    if not (args.lidar_h and args.mavlink):
-        ap.error("--lidar-h and --mavlink are needed (or --floor)")
+    if not args.lidar_h:
+        ap.error("--lidar-h is needed (or --floor)")
     scans: list[int] = []
     attitudes: list[int] = []
-    lidar, mav = _open(args.lidar_h), _open(args.mavlink)
+    lidar = _open(args.lidar_h)
+    mav = _open(args.mavlink) if args.mavlink else None  # without: the scanner alone
     parser = mavlink.MAVLink(None)
     parser.robust_parsing = True
     os.write(lidar, MD_ALL)
     buf = b""
     while not stop:
         try:
-            ready, _, _ = select.select([lidar, mav], [], [], 0.5)
+            ready, _, _ = select.select([fd for fd in (lidar, mav) if fd is not None], [], [], 0.5)
         except InterruptedError:
             continue
         for fd in ready:
