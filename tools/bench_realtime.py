@@ -1,11 +1,11 @@
 """The harness in real time: does a scan leave on its period, and how soon does the answer come?
 
 Flies the hop scenario in `realtime` at 40 Hz, idle and with another process keeping one core
-busy (`tools/load.py`), through the output paths: `emitter` (the loop runs ahead, a thread
-writes each port's bytes at their time, emulators/emitter.py, in the SCHED_FIFO class where the
-machine permits it), `emitter+fifo-loop` (the loop's thread in SCHED_FIFO too, when asked),
-`emitter-normal` (the same at normal priority, what most machines give) and `loop` (what came
-before: the loop writes when it gets to each write). Each pair of (path, load) is two flights:
+busy (`tools/load.py`), through the output paths (`PATHS`): `loop` (what came before: the loop
+writes when it gets to each write), `emitter-normal` (the loop runs ahead and a thread writes each
+port's bytes at their time, emulators/emitter.py, at normal priority), `emitter` (the default: the
+emitter's thread in SCHED_FIFO where the machine permits it) and `emitter-allfifo` (the loop's
+thread and the client too). Each pair of (path, load) is two flights:
 
 - reader side: `tools/rt_reader.py` is the navigator (an estimate-only flight, the harness
   flies); it stamps the read that completed each scan and each ATTITUDE: period jitter and the
@@ -21,8 +21,8 @@ During the reader-side flight a bare process sleeps to its own 25 ms deadlines
 Every stamp is `time.monotonic_ns` (CLOCK_MONOTONIC, shared by the processes). Nothing here is
 asserted: it prints, and with `--write` replaces its section of docs/BENCHMARKS.md.
 
-    python tools/bench_realtime.py [--write] [--paths emitter,emitter+fifo-loop,emitter-normal,loop]
-                                   [--loads idle,load]
+    python tools/bench_realtime.py [--write] [--save rows.json]
+        [--paths loop,emitter-normal,emitter,emitter-allfifo] [--loads idle,load]
 """
 
 from __future__ import annotations
@@ -318,16 +318,17 @@ def section(results: tuple[list[dict], list[dict]], started: str) -> list[str]:
         "Targets at 40 Hz with another process keeping one core busy: jitter p99 <= 1 ms, attitude "
         "within 1 % of 100 Hz, scan to setpoint p99 <= 3 ms.",
         "",
-        "- path `emitter`: the loop runs 15 ms ahead of the wall and a thread writes each port's "
-        "bytes at their time: an absolute-deadline sleep, a 100 us spin and the writes in a C "
-        "helper called without the interpreter lock (emulators/pace_write.c), the heap frozen out "
-        "of GC, the thread in SCHED_FIFO 2 where permitted (column `emitter thread`; here the "
-        "harness runs as root). `emitter+fifo-loop`: the loop's thread in SCHED_FIFO 1 as well "
-        "(`HIL_LOOP_PRIORITY=fifo`, only when asked: it takes CPU from normal work, the "
-        "navigator's included). `emitter-normal`: declining SCHED_FIFO "
-        "(`HIL_EMITTER_PRIORITY=normal`), as on a machine that does not permit it. `loop`: the "
-        "same flight with the emitter taken off, the loop writing as it gets to each write (what "
-        "came before).",
+        "- paths: `loop` is what came before: the loop writes as it gets to each write (the "
+        "emitter taken off), every thread at normal priority. `emitter-normal`: the loop runs 15 "
+        "ms ahead of the wall and the emitter's thread writes each port's bytes at their time (an "
+        "absolute-deadline sleep, a 100 us spin and the writes in a C helper called without the "
+        "interpreter lock, emulators/pace_write.c; the heap frozen out of GC), every thread at "
+        "normal priority, as on a machine that permits nothing else (`HIL_EMITTER_PRIORITY=normal`). "
+        "`emitter`: the default, the emitter's thread in SCHED_FIFO 2 where permitted (here the "
+        "harness runs as root). `emitter-allfifo`: the loop's thread in SCHED_FIFO 1 too "
+        "(`HIL_LOOP_PRIORITY=fifo`, only when asked: it then takes CPU from normal work, the "
+        "navigator's included) and the client as well (the reader with `--fifo`, orthonav under "
+        "`chrt -f 1`): the harness measured apart from the machine's other work.",
         "- jitter: |period - 25 ms| between consecutive scans, stamped by a client "
         "(`tools/rt_reader.py`) at the read that completed each scan message; written jitter: the "
         "same from stamps taken as each write of a scan returned, in the orthonav flight.",
@@ -340,6 +341,12 @@ def section(results: tuple[list[dict], list[dict]], started: str) -> list[str]:
         "what the machine allowed at the time.",
         "- before: the figures this file showed before the emitter, stamped in the scan hook (when "
         "the emulator thought it wrote), not as the bytes left.",
+        "- reading them: written jitter is the harness's own (the emitter keeps its deadlines when "
+        "the loop had the bytes ready, which needs the loop's share of a core: about 20 % of one "
+        "for this flight). Reader-side jitter adds how soon the kernel hands a pty's bytes to the "
+        "reader, which goes through a kernel worker at normal priority: on a machine with a load "
+        "average far above its cores that worker, not the emitter, sets the reader-side figures "
+        "(see the emitter alone: written p99 against reader p99).",
     ]
     return out
 
@@ -359,6 +366,7 @@ def write_section(lines: list[str], doc: Path = REPO / "docs" / "BENCHMARKS.md")
 def main(argv: list[str]) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--write", action="store_true", help="replace the section of docs/BENCHMARKS.md")
+    ap.add_argument("--save", type=Path, help="write the measured rows here as JSON")
     ap.add_argument("--paths", default=",".join(PATHS))  # the dict's keys
     ap.add_argument("--loads", default=",".join(LOADS))
     args = ap.parse_args(argv)
@@ -372,6 +380,8 @@ def main(argv: list[str]) -> int:
     print(f"realtime at 40 Hz, {os.cpu_count()} cores ...", flush=True)
     with tempfile.TemporaryDirectory(prefix="hil-bench-rt-") as t:
         results = run_all(Path(t), paths, loads)
+    if args.save is not None:
+        args.save.write_text(json.dumps({"started": started, "results": results}, indent=1))
     lines = section(results, started)
     print("\n".join(lines))
     if args.write:
