@@ -202,3 +202,20 @@ def test_what_waits_for_a_client_that_hung_up_is_dropped_not_retried(emitter):
         os.close(master)
         if slave >= 0:
             os.close(slave)
+
+
+def test_the_loop_runs_lead_s_ahead_and_maps_its_time_back_without_it():
+    from emulators.loop import Periodic
+    wall = [100.0]
+    loop = EventLoop(mode="realtime", wall=lambda: wall[0])
+    loop.lead_s = 0.010
+    fired: list[float] = []
+    loop.add(Periodic(0.1, fired.append, start=0.1))
+    wall[0] = 100.085  # 15 ms before the event's wall instant: not yet
+    loop.run_once()
+    assert fired == []
+    wall[0] = 100.090  # 10 ms before it: the lead lets it run now, at its own simulated time
+    loop.run_once()
+    assert fired == [0.1] and loop.clock.now == 0.1
+    assert loop.wall_at(0.1) == 100.1  # where an emitter writes what was sent at 0.1
+    loop.close()
