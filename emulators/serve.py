@@ -5,8 +5,8 @@ standalone emulator (and `hil devices`) ends, so a Ctrl-C or a `kill` always rem
 
 `ready` runs once the handlers are in place (a parent that signals as soon as it reads the ready
 line must find them there). The ptys in `paced` write through an emitter while served (each
-write at its own time, emulators/emitter.py); it ends after the closers. To catch signals while the devices are still being built too, enter
-`StopSignals` first and hand it over:
+write at its own time, emulators/emitter.py); it ends after the closers. To catch signals while
+the devices are still being built too, enter `StopSignals` first and hand it over:
 
     with StopSignals() as stop:
         dev = build_devices()
