@@ -50,6 +50,7 @@ LEAD_S = 0.015
 SPIN_NS = 100_000  # the last stretch before a deadline is spun, not slept
 COMMIT_NS = 2_000_000  # this long before a deadline the thread hands the write to `write_at`
 SWITCH_INTERVAL_S = 0.0002
+BUSY = -1  # `Emitter._target` while the thread is writing
 # SCHED_FIFO priorities where the machine permits them: the emitter's thread by default
 # (`HIL_EMITTER_PRIORITY=normal` declines), the loop's thread only when asked
 # (`HIL_LOOP_PRIORITY=fifo`: it then takes the CPU it needs from normal work, the navigator's
@@ -83,7 +84,11 @@ class Emitter:
         self._lines: dict[Hashable, _Line] = {}
         self._heap: list[tuple[int, int, Hashable]] = []  # (deadline ns, order, key)
         self._order = 0
-        self._target = 0  # the deadline the thread sleeps towards (0: none)
+        # What the thread waits for: a deadline (ns), 0 for nothing (it sleeps until woken), or
+        # BUSY while it writes (it looks at the queue again after). A submit wakes it only if
+        # it would otherwise miss the new item: every wake of a thread in SCHED_FIFO preempts
+        # the loop's thread, which on a busy machine then waits for a CPU again.
+        self._target = 0
         self._inflight: list[tuple[Hashable, list]] = []  # handed to write_at, not yet settled
         self._wake_r, self._wake_w = os.pipe()
         os.set_blocking(self._wake_r, False)
@@ -149,7 +154,7 @@ class Emitter:
             line.items.append([deadline, data])
             if len(line.items) == 1:
                 self._push(deadline, key)
-            wake = self._target == 0 or deadline < self._target
+            wake = self._target == 0 or BUSY < deadline < self._target
         if wake:
             self._wake()
 
@@ -253,7 +258,7 @@ class Emitter:
                 now = time.monotonic_ns()
                 deadline = self._take_due(now)
                 batch = [(self._lines[k].fd, item[1]) for k, item in self._inflight]
-                self._target = 0 if batch else deadline
+                self._target = BUSY if batch else deadline
                 blocked = [ln.fd for ln in self._lines.values() if ln.blocked and ln.items]
             if batch:
                 results, done = pacewrite.write_at(batch, deadline, self.spin_ns)
