@@ -28,7 +28,8 @@ def paper_mod(a: np.ndarray | float, b: float) -> np.ndarray:
     return np.where(r <= -b / 2, r + b, r)
 
 
-def _evo(traj: Trajectory) -> PoseTrajectory3D:
+def evo_trajectory(traj: Trajectory) -> PoseTrajectory3D:
+    """The trajectory as evo's type."""
     return PoseTrajectory3D(
         positions_xyz=traj.xyz.copy(), orientations_quat_wxyz=traj.quat_wxyz(), timestamps=traj.t
     )
@@ -38,7 +39,7 @@ def ate(truth: Trajectory, estimate: Trajectory, align_origin: bool) -> tuple[fl
     """(RMSE, max) of the translation error, estimate against truth, matched by nearest time."""
     if len(truth) < 2 or len(estimate) < 2:
         return math.inf, math.inf
-    ref, est = sync.associate_trajectories(_evo(truth), _evo(estimate), max_diff=0.05)
+    ref, est = sync.associate_trajectories(evo_trajectory(truth), evo_trajectory(estimate), max_diff=0.05)
     if align_origin:
         est.align_origin(ref)
     ape = evo_metrics.APE(evo_metrics.PoseRelation.translation_part)

@@ -8,6 +8,8 @@
 - the harness itself: lockstep speed per fixture; in real time (`tools/bench_realtime.py`), scan
   period jitter, the stub's attitude rate and the latency from a scan to the setpoint that
   answers it, idle and under load, through the emitter and the loop's own writes.
+- real recordings: every available log x every navigator through `hil replay-log`
+  (tools/bench_logs.py).
 
 Nothing here is a timed assertion: it prints and writes figures.
 """
@@ -28,6 +30,7 @@ sys.path.insert(0, str(REPO_ROOT))  # run as a script from the checkout: `python
 
 import bench_realtime  # noqa: E402
 import numpy as np  # noqa: E402
+from bench_logs import real_recordings, section  # noqa: E402
 
 from harness.fixtures import DEFAULT_NAV, REPO, find_scenario  # noqa: E402
 from harness.render import render_world  # noqa: E402
@@ -146,6 +149,9 @@ def main() -> int:
         ls = lockstep_speed(tmp)
         print("realtime ...", flush=True)
         rt = bench_realtime.run_all(tmp)
+        print("real recordings ...", flush=True)
+        logs = real_recordings(tmp, {"orthonav": None, "kiss-icp": NAVIGATORS["kiss-icp"],
+                                     "small_gicp": NAVIGATORS["small_gicp"]})
 
     def mean(nav: str, key: str, yaw: str | None = None) -> float:
         v = [r[key] for r in eo if r["navigator"] == nav and (yaw is None or r["yaw"] == yaw) and math.isfinite(r[key])]
@@ -195,6 +201,8 @@ def main() -> int:
                      ("speed x", "speed", ".1f"), ("passed", "passed", ""), ("orthonav cost median ms", "cost_ms", ".3f")]),
         "",
         *bench_realtime.section(rt, started),
+        "",
+        *section(logs),
     ]
     out = REPO / "docs" / "BENCHMARKS.md"
     out.write_text("\n".join(doc) + "\n")

@@ -122,7 +122,9 @@ def report_text(d: dict) -> str:
                   f"- ATE RMSE {_f(d.get('ate_rmse_m'), '.4f')} m (bound {d['max_ate_m']:g} m), "
                   f"max {_f(d.get('ate_max_m'), '.4f')} m",
                   f"- heading RMSE {_f(d.get('heading_rmse_deg'), '.3f')} deg, "
-                  f"max {_f(d.get('heading_max_deg'), '.3f')} deg"]
+                  f"max {_f(d.get('heading_max_deg'), '.3f')} deg",
+                  "- relative error over 1 m of path: "
+                  f"{_f(d.get('rpe_1m_m'), '.4f')} m, {_f(d.get('rpe_1m_deg'), '.3f')} deg (mean)"]
     else:
         lines.append("- no reference poses in the log: UNSCORED (exit status 3); judge it by the "
                      "map below")

@@ -52,19 +52,37 @@ pub fn to_map_points(feats: &[PointFeature], psi: f64, out: &mut Vec<MapPoint>) 
     }));
 }
 
+/// Class of a line off the alpha grid (`MapLine::class`): it pairs only with another such line
+/// of nearly the same map direction, along its own normal.
+pub const OFF_GRID: usize = usize::MAX;
+
 /// Rotate the grid lines (`on_grid`) into map orientation and class them by normal.
-/// Lines farther than `angle_gate` from their class's normal are left out.
-pub fn to_map_lines(lines: &[Line], psi: f64, alpha: f64, angle_gate: f64, out: &mut Vec<MapLine>) {
+/// Lines farther than `angle_gate` from their class's normal are left out, unless `off_grid`
+/// (beyond the paper): then every line of at least `min_off_grid` metres off the grid is kept
+/// with its own normal, as class `OFF_GRID`.
+pub fn to_map_lines(
+    lines: &[Line],
+    psi: f64,
+    alpha: f64,
+    angle_gate: f64,
+    off_grid: Option<f64>,
+    out: &mut Vec<MapLine>,
+) {
     out.clear();
     let classes = ((PI / alpha).round() as usize).max(1);
-    for l in lines.iter().filter(|l| l.on_grid) {
+    for l in lines {
         let am = (l.a + psi).rem_euclid(PI);
         let k = (am / alpha).round();
-        if paper_mod(am - k * alpha, PI).abs() > angle_gate {
+        let on_class = l.on_grid && paper_mod(am - k * alpha, PI).abs() <= angle_gate;
+        let (class, normal) = if on_class {
+            let class = (k as usize) % classes;
+            (class, class as f64 * alpha)
+        } else if off_grid.is_some_and(|min| l.length >= min) {
+            (OFF_GRID, l.a + psi)
+        } else {
             continue;
-        }
-        let class = (k as usize) % classes;
-        let (s, c) = (class as f64 * alpha).sin_cos();
+        };
+        let (s, c) = normal.sin_cos();
         let n = [c, s];
         let (q0, q1) = (rot(psi, l.p0), rot(psi, l.p1));
         let mid = [0.5 * (q0[0] + q1[0]), 0.5 * (q0[1] + q1[1])];
@@ -77,6 +95,21 @@ pub fn to_map_lines(lines: &[Line], psi: f64, alpha: f64, angle_gate: f64, out: 
             s1: t0.max(t1),
             length: l.length,
         });
+    }
+}
+
+/// `r` as seen along `c`'s normal sense: the same line with its normal (and so its offset and
+/// tangent) flipped when the two point opposite ways (an off-grid line has no fixed sense).
+fn along_sense(c: &MapLine, r: &MapLine) -> MapLine {
+    if c.n[0] * r.n[0] + c.n[1] * r.n[1] >= 0.0 {
+        return *r;
+    }
+    MapLine {
+        n: [-r.n[0], -r.n[1]],
+        d: -r.d,
+        s0: -r.s1,
+        s1: -r.s0,
+        ..*r
     }
 }
 
@@ -103,6 +136,8 @@ pub struct Gates {
     pub point: f64,
     pub line_offset: f64,
     pub line_overlap: f64,
+    /// Off-grid lines pair only when their map normals agree within this, radians.
+    pub line_angle: f64,
 }
 
 /// Reusable scratch for the mutual-nearest search (no allocation per frame once grown).
@@ -178,6 +213,10 @@ impl Associator {
             let along = -c.n[1] * t_pred[0] + c.n[0] * t_pred[1];
             let dpred = c.d + c.n[0] * t_pred[0] + c.n[1] * t_pred[1];
             for (j, r) in refl.iter().enumerate().filter(|(_, r)| r.class == c.class) {
+                let r = &along_sense(c, r);
+                if c.class == OFF_GRID && c.n[0] * r.n[0] + c.n[1] * r.n[1] < g.line_angle.cos() {
+                    continue;
+                }
                 let off = (dpred - r.d).abs();
                 let overlap = (c.s1 + along).min(r.s1) - (c.s0 + along).max(r.s0);
                 if off < g.line_offset && overlap >= g.line_overlap {
@@ -189,7 +228,7 @@ impl Associator {
         for (i, b) in self.best_ref.iter().enumerate() {
             if let Some((j, _)) = *b {
                 if self.best_cur[j].map(|(k, _)| k) == Some(i) {
-                    let (c, r) = (&cur[i], &refl[j]);
+                    let (c, r) = (&cur[i], &along_sense(&cur[i], &refl[j]));
                     out.push(LineMatch {
                         n: c.n,
                         delta: r.d - c.d,
@@ -221,6 +260,7 @@ mod tests {
             point: 0.3,
             line_offset: 0.3,
             line_overlap: 0.1,
+            line_angle: 0.1,
         };
         let refp = [
             pt(2.0, 1.0, FeatureKind::Corner),
@@ -269,13 +309,14 @@ mod tests {
             ..Line::default()
         };
         let (mut r, mut c) = (Vec::new(), Vec::new());
-        to_map_lines(&[wall(3.0), far], 0.0, alpha, 0.1, &mut r);
-        to_map_lines(&[wall(2.8), far], 0.0, alpha, 0.1, &mut c);
+        to_map_lines(&[wall(3.0), far], 0.0, alpha, 0.1, None, &mut r);
+        to_map_lines(&[wall(2.8), far], 0.0, alpha, 0.1, None, &mut c);
         assert_eq!((r[0].class, r[1].class), (0, 1));
         let g = Gates {
             point: 0.3,
             line_offset: 0.3,
             line_overlap: 0.1,
+            line_angle: 0.1,
         };
         let mut out = Vec::new();
         Associator::default().lines(&c, &r, [0.0, 0.0], &g, &mut out);
@@ -293,7 +334,7 @@ mod tests {
             on_grid: true,
             ..Line::default()
         };
-        to_map_lines(&[w], FRAC_PI_2, alpha, 0.1, &mut rotd);
+        to_map_lines(&[w], FRAC_PI_2, alpha, 0.1, None, &mut rotd);
         assert_eq!(rotd[0].class, 0);
         assert!((rotd[0].d - 3.0).abs() < 1e-9, "{rotd:?}");
     }

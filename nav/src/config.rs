@@ -131,10 +131,29 @@ pub struct Config {
     /// The yaw acceleration the motion prediction allows for: its gate is
     /// `heading_max_step_deg` plus this times the frame interval squared, degrees/s^2.
     pub motion_yaw_accel_dps2: f64,
-    /// Without a gyro, de-skew with the heading rate of the previous frames (right for a
+    /// Without a gyro, de-skew with the heading rate of the previous frames (read from the
+    /// scans' turn or the motion prediction, whichever is on; right for a
     /// scanner that sweeps at its declared rate; off by default: a log replayed at the
     /// recording's scan rate declares a slow sweep its fast scanner never had).
     pub deskew_from_motion: bool,
+    /// Without a gyro rate, predict the rotation with the turn since the previous frame read
+    /// from both frames' lines (every line, walls and furniture alike), and gate the grid
+    /// consensus around it as around a gyro prediction (beyond the paper).
+    pub turn_from_scans: bool,
+    /// Without a gyro, choose the grid with an error belief carried between frames, each line
+    /// a wall or clutter (`nav/src/heading/belief.rs`), instead of each frame's strongest mode.
+    pub heading_belief: bool,
+    /// Standard deviation of the turn read from the scans, per frame, degrees.
+    pub turn_sigma_deg: f64,
+    /// How far walls stray from the grid (added to a line's own direction noise), degrees.
+    pub grid_sigma_deg: f64,
+    /// Prior chance that a line is a wall rather than clutter.
+    pub p_wall: f64,
+    /// The largest turn between two frames `turn_from_scans` looks for, degrees.
+    pub turn_max_deg: f64,
+    /// A line pair supports a turn when the line lands within this of the other's offset after
+    /// the predicted translation, metres.
+    pub turn_offset_gate_m: f64,
 
     // --- steps 5-6: association ---
     /// Mutual nearest point features must lie within this gate, metres.
@@ -145,12 +164,23 @@ pub struct Config {
     pub line_offset_gate_m: f64,
     /// Matched lines must overlap along their direction by at least this, metres.
     pub line_min_overlap_m: f64,
+    /// Lines off the alpha grid (at least `heading_min_line_m` long) are associated too, each
+    /// with a line of nearly the same map direction, along its own normal (beyond the paper:
+    /// furniture and slanted partitions constrain the translation as walls do).
+    pub off_grid_lines: bool,
 
     // --- step 7: position ---
     /// Which matches drive translation.
     pub translation_mode: TranslationMode,
     /// Associate against a keyframe (true) or the previous frame (false, the paper's way).
     pub keyframes: bool,
+    /// Refine the translation with every point of the scan against the reference's lines
+    /// (beyond the paper; `nav/src/refine.rs`).
+    pub dense_refine: bool,
+    /// The refinement's first pairing gate (the next passes halve it), metres.
+    pub dense_gate_m: f64,
+    /// Scale of the refinement's Cauchy weight on a point's residual, metres.
+    pub dense_cauchy_m: f64,
     /// Replace the keyframe when fewer matches than this remain.
     pub keyframe_min_matches: usize,
     /// Replace the keyframe after moving this far from it, metres.
@@ -284,12 +314,23 @@ impl Default for Config {
             motion_prediction: false,
             motion_yaw_accel_dps2: 200.0,
             deskew_from_motion: false,
+            turn_from_scans: true,
+            heading_belief: true,
+            turn_sigma_deg: 1.0,
+            grid_sigma_deg: 2.0,
+            p_wall: 0.5,
+            turn_max_deg: 45.0,
+            turn_offset_gate_m: 0.5,
             point_gate_m: 0.3,
             line_angle_gate_deg: 6.0,
             line_offset_gate_m: 0.3,
             line_min_overlap_m: 0.1,
+            off_grid_lines: false,
             translation_mode: TranslationMode::Both,
             keyframes: true,
+            dense_refine: false,
+            dense_gate_m: 0.2,
+            dense_cauchy_m: 0.03,
             keyframe_min_matches: 4,
             keyframe_max_distance_m: 0.5,
             keyframe_max_turn_deg: 15.0,
@@ -368,8 +409,10 @@ impl Config {
     }
 
     /// The keys that must be positive, with their values.
-    fn positive_values(&self) -> [(&'static str, f64); 17] {
+    fn positive_values(&self) -> [(&'static str, f64); 19] {
         [
+            ("dense_gate_m", self.dense_gate_m),
+            ("dense_cauchy_m", self.dense_cauchy_m),
             ("alpha_deg", self.alpha_deg),
             ("dmax_m", self.dmax_m),
             ("split_threshold_m", self.split_threshold_m),
@@ -391,8 +434,10 @@ impl Config {
     }
 
     /// The keys that must not be negative, with their values.
-    fn non_negative_values(&self) -> [(&'static str, f64); 38] {
+    fn non_negative_values(&self) -> [(&'static str, f64); 40] {
         [
+            ("turn_max_deg", self.turn_max_deg),
+            ("turn_offset_gate_m", self.turn_offset_gate_m),
             ("dead_reckon_max_s", self.dead_reckon_max_s),
             (
                 "dead_reckon_accel_sigma_mps2",

@@ -14,6 +14,12 @@
 //! the inverse variance of each line's direction (`Information`, points times length squared),
 //! which halved the heading error on synthetic scans at the UTM-30LX's 30 mm range noise.
 
+mod belief;
+mod turn;
+
+pub use belief::{shape_sigma, Belief, BeliefParams, Evidence};
+pub use turn::{Turn, TurnParams, TurnTracker};
+
 use crate::config::HeadingWeight;
 use crate::lines::Line;
 use crate::modop::{paper_mod, wrap_pi};
@@ -48,6 +54,9 @@ pub struct HeadingTracker {
     votes: Vec<(f64, f64)>,
     /// The votes within the gate around the prediction.
     gated: Vec<(f64, f64)>,
+    /// The error belief carried between frames without a gyro (`update_with_belief`).
+    belief: Belief,
+    evidence: Vec<Evidence>,
 }
 
 /// `HeadingWeight::Fit`: a fit's rms below this is taken as this (a scanner's range noise is
@@ -80,6 +89,8 @@ impl HeadingTracker {
             initialized: false,
             votes: Vec::with_capacity(64),
             gated: Vec::with_capacity(64),
+            belief: Belief::uniform(alpha),
+            evidence: Vec::with_capacity(64),
         }
     }
 

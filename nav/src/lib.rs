@@ -18,6 +18,7 @@ pub mod mission; // mission file
 pub mod modop; // the paper's `%` operator (equation 2)
 pub mod odometry; // weighted least-squares position tracking, keyframes
 pub mod reference; // waypoints to position, velocity, acceleration
+pub mod refine; // every point against the reference's lines (step 7 refined)
 pub mod scan; // SCIP geometry, raw scans to points
 pub mod scip; // SCIP 2.0 codec and stream parser (pure, no I/O)
 pub mod segmentation; // break at jumps, split, merge

@@ -20,7 +20,7 @@ use crate::association::{
     to_map_lines, to_map_points, Associator, Gates, LineMatch, MapLine, MapPoint, PointMatch,
 };
 use crate::config::Config;
-use crate::heading::{HeadingTracker, HeadingUpdate};
+use crate::heading::{HeadingTracker, HeadingUpdate, TurnTracker};
 use crate::height::HeightEstimator;
 use crate::lines::{extract_features, flag_off_grid_features, FeatureParams, Line, PointFeature};
 use crate::odometry::Weights;
@@ -85,6 +85,8 @@ pub struct Localizer {
     weights: Weights,
     gates: Gates,
     heading: HeadingTracker,
+    /// The previous frame's lines, for the turn since it without a gyro.
+    turn: TurnTracker,
     height: HeightEstimator,
     assoc: Associator,
     // per-frame buffers
@@ -94,6 +96,8 @@ pub struct Localizer {
     feats: Vec<PointFeature>,
     cur_points: Vec<MapPoint>,
     cur_lines: Vec<MapLine>,
+    /// Every point of the frame in map orientation (the dense refinement's).
+    cur_dense: Vec<[f64; 2]>,
     point_matches: Vec<PointMatch>,
     line_matches: Vec<LineMatch>,
     reference: Reference,
@@ -132,6 +136,7 @@ impl Localizer {
                 point: cfg.point_gate_m,
                 line_offset: cfg.line_offset_gate_m,
                 line_overlap: cfg.line_min_overlap_m,
+                line_angle: cfg.line_angle_gate_deg.to_radians(),
             },
             heading: HeadingTracker::with_weighting(
                 cfg.alpha(),
@@ -139,6 +144,8 @@ impl Localizer {
                 cfg.heading_min_line_m,
                 cfg.heading_weight,
             ),
+            turn: TurnTracker::default(),
+
             height: HeightEstimator::new(cfg, vertical),
             assoc: Associator::default(),
             table: BeamTable::default(),
@@ -147,6 +154,7 @@ impl Localizer {
             feats: Vec::with_capacity(128),
             cur_points: Vec::with_capacity(128),
             cur_lines: Vec::with_capacity(64),
+            cur_dense: Vec::with_capacity(beams),
             point_matches: Vec::with_capacity(128),
             line_matches: Vec::with_capacity(64),
             reference: Reference {
@@ -186,6 +194,8 @@ impl Localizer {
             return est;
         }
         let psi = hu.psi;
+        self.turn
+            .remember(&self.lines, psi, self.cfg.heading_min_line_m);
         self.features_to_map(psi);
         // Steps 5-7.
         let matched = self.track_position(att, psi, dt);
@@ -245,7 +255,7 @@ impl Localizer {
             // Without a gyro, the heading rate of the previous frames (beyond the paper).
             proj.yaw_rate = match self.gyro_rate(att) {
                 Some(r) => -r,
-                None if c.motion_prediction && c.deskew_from_motion => self.heading_rate,
+                None if c.deskew_from_motion => self.heading_rate,
                 None => 0.0,
             };
             let (s, co) = self.heading.psi().sin_cos();
@@ -293,6 +303,9 @@ impl Localizer {
             psi,
             self.alpha,
             self.cfg.line_angle_gate_deg.to_radians(),
+            self.cfg
+                .off_grid_lines
+                .then_some(self.cfg.heading_min_line_m),
             &mut self.cur_lines,
         );
     }

@@ -53,7 +53,7 @@ pub struct Solution {
 
 /// Accumulated normal equations `A t = b` (A symmetric).
 #[derive(Debug, Clone, Copy, Default)]
-struct Normal {
+pub(crate) struct Normal {
     a: [f64; 3], // a00, a01, a11
     b: [f64; 2],
 }
@@ -65,7 +65,7 @@ impl Normal {
         self.b[0] += w * t[0];
         self.b[1] += w * t[1];
     }
-    fn add_line(&mut self, w: f64, n: [f64; 2], delta: f64) {
+    pub(crate) fn add_line(&mut self, w: f64, n: [f64; 2], delta: f64) {
         self.a[0] += w * n[0] * n[0];
         self.a[1] += w * n[0] * n[1];
         self.a[2] += w * n[1] * n[1];
@@ -75,7 +75,7 @@ impl Normal {
 
     /// Solve, holding `t_pred` along directions whose information is below `ratio` of the
     /// strongest. Eigen-decomposition of the 2x2 by hand.
-    fn solve(&self, t_pred: [f64; 2], ratio: f64) -> ([f64; 2], usize) {
+    pub(crate) fn solve(&self, t_pred: [f64; 2], ratio: f64) -> ([f64; 2], usize) {
         let [a00, a01, a11] = self.a;
         let tr = a00 + a11;
         if tr <= 1e-12 {

@@ -1,7 +1,8 @@
 //! No gyro (docs/METHOD.md section 5 step 4): a 180-degree, 361-beam scanner at 4 Hz (a SICK LMS as
 //! in public office logs), turns of up to 20 degrees between scans, the autopilot reporting no
 //! yaw rate at all (`yaw_rate: None`). The paper's limit is alpha/2 = 45 degrees per scan, so
-//! the heading must hold without an alias and the position stay bounded.
+//! the heading must hold without an alias and the position stay bounded; and a room whose desks
+//! stand 16 degrees off the walls, longer than the wall pieces in view, must not turn the map.
 
 use orthonav::config::{Config, HeadingWeight};
 use orthonav::localizer::{Attitude, Localizer};
@@ -23,28 +24,26 @@ fn sick_lms() -> ScanGeometry {
     }
 }
 
-/// Worst heading error (degrees) and ATE RMSE (metres) of an estimate-only flight through the
-/// office: a slow loop whose yaw rate swings up to 80 deg/s (20 degrees per scan).
-fn fly(cfg: &Config) -> (f64, f64) {
+/// The paper's step 4 without a gyro: each frame's strongest consensus, no prediction.
+fn papers() -> Config {
+    Config {
+        turn_from_scans: false,
+        heading_belief: false,
+        ..Config::default()
+    }
+}
+
+/// Worst heading error (degrees) and ATE RMSE (metres) of an estimate-only flight along `pose`.
+fn fly(cfg: &Config, world: &World, pose: &dyn Fn(f64) -> Pose, scans: usize) -> (f64, f64) {
     let g = sick_lms();
-    let world = World::office();
     let dt = 0.25;
-    let peak = 80f64.to_radians(); // rad/s: 20 degrees per scan
-                                   // Yaw: a sinusoidal rate (physical: bounded acceleration), a full swing every 8 s.
-    let pose = |t: f64| Pose {
-        x: 5.0 + 2.5 * (0.15 * t).cos(),
-        y: 3.0 + 1.5 * (0.15 * t).sin(),
-        z: 1.0,
-        yaw: 0.3 + peak / (2.0 * PI / 8.0) * (2.0 * PI / 8.0 * t).sin(),
-        ..Pose::default()
-    };
     let mut loc = Localizer::new(cfg, g, ScanGeometry::urg04lx());
     let p0 = pose(0.0);
     let (mut worst, mut sq, mut n) = (0.0f64, 0.0, 0);
     let mut yaw_map0 = None;
-    for k in 0..240 {
+    for k in 0..scans {
         let t = k as f64 * dt;
-        let scan = world.swept_scan(&g, &cfg.horizontal_mount, &pose, t, 0.01, k as u64 + 7);
+        let scan = world.swept_scan(&g, &cfg.horizontal_mount, pose, t, 0.01, k as u64 + 7);
         let att = Attitude {
             roll: 0.0,
             pitch: 0.0,
@@ -65,21 +64,78 @@ fn fly(cfg: &Config) -> (f64, f64) {
     (worst, (sq / n as f64).sqrt())
 }
 
+/// A slow loop through the office whose yaw rate swings up to 80 deg/s (20 degrees per scan).
+fn swinging_loop(t: f64) -> Pose {
+    let peak = 80f64.to_radians(); // rad/s: 20 degrees per scan
+    let w = 2.0 * PI / 8.0; // a full swing every 8 s: bounded yaw acceleration
+    Pose {
+        x: 5.0 + 2.5 * (0.15 * t).cos(),
+        y: 3.0 + 1.5 * (0.15 * t).sin(),
+        z: 1.0,
+        yaw: 0.3 + peak / w * (w * t).sin(),
+        ..Pose::default()
+    }
+}
+
 #[test]
 fn four_hz_twenty_degree_turns_without_gyro_hold_heading() {
-    // The synthetic sweep takes its declared quarter second: de-skew with the motion's rate.
-    let cfg = Config {
-        motion_prediction: true,
+    let office = World::office();
+    let (h_paper, a_paper) = fly(&papers(), &office, &swinging_loop, 240);
+    eprintln!("paper's way: heading max {h_paper:.2} deg, ATE {a_paper:.3} m");
+    let (h, a) = fly(&Config::default(), &office, &swinging_loop, 240);
+    eprintln!("default (turn from the scans, belief): heading max {h:.2} deg, ATE {a:.3} m");
+    // The synthetic sweep takes its declared quarter second: de-skew with the turn's rate.
+    let deskewed = Config {
         deskew_from_motion: true,
         heading_weight_without_gyro: HeadingWeight::Fit,
         ..Config::default()
     };
-    let (heading, ate) = fly(&cfg);
-    // The paper's way (no prediction, no de-skew): no alias either, the sweep's bend remains.
-    let (h_paper, a_paper) = fly(&Config::default());
-    eprintln!("paper's way: heading max {h_paper:.2} deg, ATE {a_paper:.3} m");
+    let (h_d, a_d) = fly(&deskewed, &office, &swinging_loop, 240);
+    eprintln!("default, de-skewed with the turn: heading max {h_d:.2} deg, ATE {a_d:.3} m");
     assert!(h_paper < 45.0, "alias without prediction: {h_paper} deg");
-    eprintln!("no gyro, 4 Hz, 20 deg/scan: heading max {heading:.2} deg, ATE {ate:.3} m");
-    assert!(heading < 10.0, "heading error {heading} deg: an alias");
-    assert!(ate < 0.4, "ATE {ate} m");
+    // No alias, the sweep's bend (up to 20 degrees within a scan) left in.
+    assert!(h < 20.0 && a < 1.5 * a_paper, "default: {h} deg, {a} m");
+    assert!(h_d < 10.0, "heading error {h_d} deg: an alias");
+    assert!(a_d < 0.4, "ATE {a_d} m");
+}
+
+/// An 8 m x 6 m room with four 2.4 m desks set 16 degrees off its walls: more lines off the
+/// grid than on it in every scan (a vote that counts lines, not their length, turns the map by
+/// 16 degrees here).
+fn room_with_skewed_desks() -> World {
+    let mut w = World {
+        ceiling_m: 2.8,
+        ..World::default()
+    };
+    w.add_box([0.0, 0.0], [8.0, 6.0]);
+    let skew = 16f64.to_radians();
+    let (c, s) = (2.4 * skew.cos(), 2.4 * skew.sin());
+    for (x, y) in [(1.0, 0.8), (4.5, 0.8), (1.0, 4.2), (4.5, 4.2)] {
+        w.walls.push([[x, y], [x + c, y + s]]);
+    }
+    w
+}
+
+/// Up the room's middle at 0.3 m/s, turning slowly back and forth.
+fn creeping_turns(t: f64) -> Pose {
+    Pose {
+        x: 1.5 + 0.3 * t,
+        y: 3.0,
+        z: 1.0,
+        yaw: 0.2 * (0.5 * t).sin(),
+        ..Pose::default()
+    }
+}
+
+#[test]
+fn skewed_desks_do_not_turn_the_map() {
+    let room = room_with_skewed_desks();
+    let (h_paper, a_paper) = fly(&papers(), &room, &creeping_turns, 60);
+    let (h, a) = fly(&Config::default(), &room, &creeping_turns, 60);
+    eprintln!("skewed desks: paper's way heading max {h_paper:.2} deg, ATE {a_paper:.3} m; default {h:.2} deg, {a:.3} m");
+    assert!(h < 3.0, "default: heading off by {h} deg");
+    assert!(
+        a <= a_paper + 0.02,
+        "default ATE {a} m, paper's {a_paper} m"
+    );
 }

@@ -126,7 +126,7 @@ impl Localizer {
         Gates {
             point: widen(g.point),
             line_offset: widen(g.line_offset),
-            line_overlap: g.line_overlap,
+            ..g
         }
     }
 

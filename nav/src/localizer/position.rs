@@ -6,6 +6,7 @@ use crate::association::Gates;
 use crate::config::TranslationMode;
 use crate::modop::wrap_pi;
 use crate::odometry;
+use crate::refine::{refine, RefineParams};
 
 impl Localizer {
     /// Steps 5-7: the position against the reference frame; returns the point and line matches
@@ -27,11 +28,37 @@ impl Localizer {
         } else {
             t_pred
         };
+        let t_sol = if self.cfg.dense_refine {
+            self.refine_dense(t_sol, psi)
+        } else {
+            t_sol
+        };
         let r = &self.reference;
         let new_pos = [r.pos[0] + t_sol[0], r.pos[1] + t_sol[1]];
         self.update_velocity(new_pos, acc, v_mid, dt);
         self.pos = new_pos;
         (sol.points_used, sol.lines_used)
+    }
+
+    /// The translation refined with every point against the reference's lines (beyond the
+    /// paper, `dense_refine`).
+    fn refine_dense(&mut self, t_sol: [f64; 2], psi: f64) -> [f64; 2] {
+        let (s, c) = psi.sin_cos();
+        self.cur_dense.clear();
+        self.cur_dense.extend(
+            self.pts
+                .iter()
+                .map(|b| [c * b.p[0] - s * b.p[1], s * b.p[0] + c * b.p[1]]),
+        );
+        let g = self.cfg.dense_gate_m;
+        let p = RefineParams {
+            gates: [g, 0.5 * g, 0.25 * g],
+            margin: 0.1,
+            cauchy: self.cfg.dense_cauchy_m,
+            min_points: 10,
+            degeneracy_ratio: self.cfg.degeneracy_ratio,
+        };
+        refine(&self.cur_dense, &self.reference.lines, t_sol, &p).0
     }
 
     /// Mean velocity over the frame and the predicted translation from the reference.
