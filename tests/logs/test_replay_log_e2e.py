@@ -30,6 +30,7 @@ def test_replay_scores_orthonav(name: str, recordings: dict[str, Path], tmp_path
     assert m["answered"] == m["scans"] == 101
     assert m["ate_rmse_m"] < 0.1
     assert m["heading_rmse_deg"] < 2.0
+    assert m["rpe_1m_m"] < 0.05 and m["rpe_1m_deg"] < 1.0
     for f in ("estimate.tum", "reference.tum", "report.md"):
         assert (out / f).stat().st_size > 0
 
