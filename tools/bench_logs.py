@@ -1,10 +1,11 @@
 """`make bench`'s real recordings: every log the benchmark has, replayed (`hil replay-log`, laser
 only: no odometry, no IMU, the autopilot says it has no gyro) into every navigator, from one run.
 
-The logs: the development log where `../shared/data` holds it (a public office log, not shipped
-with the project), and logs generated here every time from the simulated room of the log tests
-(`tests/logs/log_recordings.py`): as a UTM-30LX at 10 Hz (ROBOTLASER1 lines) and as a
-180-degree, 361-beam SICK at 4 Hz (FLASER lines, the public logs' form). Figures per log and
+The logs: the development log where the shared data beside the checkout holds it (a public
+office log, not shipped with the project), and logs generated here every time from the
+simulated room of the log tests (`tests/logs/log_recordings.py`): as a UTM-30LX at 10 Hz
+(ROBOTLASER1 lines) and as a 180-degree, 361-beam SICK at 4 Hz (FLASER lines, the public logs'
+form). Figures per log and
 navigator: ATE RMSE and heading max after origin alignment, the relative error over 1 m of path
 (mean translation and rotation; frame-free), and the per-scan cost each navigator reports.
 
@@ -40,7 +41,7 @@ class BenchLog:
 
 
 def development_log(shared: Path) -> BenchLog | None:
-    """The development log when `shared` (the checkout's `../shared`) holds it."""
+    """The development log when `shared` (the shared folder beside the checkout) holds it."""
     path = shared / "data" / DEV_LOG
     return BenchLog("freiburg079 (first 2100 scans)", path) if path.is_file() else None
 
@@ -103,7 +104,7 @@ def section(rows: list[dict]) -> list[str]:
     lines += ["", "Laser only: the autopilot reports no gyro, as a log without IMU leaves it. ATE and "
               "heading after origin alignment; RPE 1 m: evo's relative pose error over consecutive "
               "metres of the reference path (mean), which no early error inflates. The development "
-              "log appears only where `../shared/data` holds it."]
+              "log appears only where the shared data beside the checkout holds it."]
     return lines
 
 

@@ -13,6 +13,11 @@
 //! Votes: the paper weights lines by length (`HeadingWeight::Length`); the default here is
 //! the inverse variance of each line's direction (`Information`, points times length squared),
 //! which halved the heading error on synthetic scans at the UTM-30LX's 30 mm range noise.
+//!
+//! Without a gyro (beyond the paper, docs/METHOD_NOTES.md): the rotation prediction is the turn
+//! read from this frame's and the previous frame's lines (`turn`), and the grid is chosen by an
+//! error belief carried from frame to frame in which each line is a wall or clutter (`belief`),
+//! instead of by each frame's strongest consensus.
 
 mod belief;
 mod turn;

@@ -2,7 +2,8 @@
 //! The binary (`main.rs` and `app/`) wraps it with the serial devices and the command line.
 //!
 //! Dependencies point one way, in the order of the method: scan -> line_fit -> segmentation ->
-//! lines -> heading -> association -> odometry -> localizer -> control/reference -> flight.
+//! lines -> heading -> association -> odometry -> refine -> localizer -> control/reference ->
+//! flight.
 
 pub mod association; // point and line association
 pub mod autopilot_input; // the autopilot's MAVLink messages, bytes in, status out
