@@ -78,6 +78,10 @@ class Hold:
     timeout_s: float
     deadline: float = 0.0
     label: str = ""
+    # Wall seconds between looks at `released()` when no bytes arrive to prompt one: a hold
+    # released by something other than bytes (a navigator going quiet) wants a shorter one.
+    poll_s: float = IDLE_WAKE_S
+    on_timeout: Callable[[], None] | None = None
 
 
 @dataclass
@@ -146,11 +150,13 @@ class EventLoop:
         """`flush()` runs at the end of every iteration, before the loop next waits."""
         self._flushes.append(flush)
 
-    def hold(self, released: Callable[[], bool], timeout_s: float, label: str = "") -> None:
-        """Lockstep only: freeze simulated time until `released()` (checked as bytes arrive)."""
+    def hold(self, released: Callable[[], bool], timeout_s: float, label: str = "",
+             poll_s: float = IDLE_WAKE_S, on_timeout: Callable[[], None] | None = None) -> None:
+        """Lockstep only: freeze simulated time until `released()` (checked as bytes arrive, and
+        every `poll_s` of wall time); `on_timeout()` when it ends as a stall instead."""
         if self.mode != "lockstep":
             return
-        self._hold = Hold(released, timeout_s, self._wall() + timeout_s, label)
+        self._hold = Hold(released, timeout_s, self._wall() + timeout_s, label, poll_s, on_timeout)
         self.stats.holds += 1
 
     @property
@@ -211,14 +217,16 @@ class EventLoop:
             if self._hold.released():
                 self._hold = None
             elif self._wall() >= self._hold.deadline:
+                stalled, self._hold = self._hold, None
                 self.stats.stalls += 1
                 self.stats.stall_times.append(now)
                 if self.on_stall is not None:
-                    self.on_stall(self._hold, now)
-                self._hold = None
+                    self.on_stall(stalled, now)
+                if stalled.on_timeout is not None:
+                    stalled.on_timeout()
 
         if self._hold is not None:
-            timeout = min(IDLE_WAKE_S, max(0.0, self._hold.deadline - self._wall()))
+            timeout = min(self._hold.poll_s, max(0.0, self._hold.deadline - self._wall()))
         elif self.mode == "lockstep":
             timeout = 0.0 if due is not None else IDLE_WAKE_S
         else:

@@ -136,6 +136,11 @@ class PtyPort:
     def is_open(self) -> bool:
         return self._master is not None
 
+    @property
+    def master_fd(self) -> int | None:
+        """The master's descriptor (None while unplugged), for a harness that inspects the line."""
+        return self._master
+
     def close(self) -> None:
         """Close the master (a client sees EIO / hang-up) and remove the link if it is ours."""
         self.flush_pending()  # what was written before closing went out before it

@@ -1,5 +1,6 @@
-"""The devices every bench shares: the two scanners on their ptys, and the gate that holds
-lockstep time while a navigator sets them up.
+"""The devices every bench shares: the two scanners on their ptys, the gate that holds lockstep
+time while a navigator sets them up, and the holds that take in what it sends while the
+horizontal scanner is silent.
 
 The vertical scanner is added to the loop before the horizontal one: at a shared instant its
 scan is written first, so when the navigator has a horizontal scan complete, everything older is
@@ -15,13 +16,20 @@ from pathlib import Path
 
 from emulators.loop import EventLoop, SimClock
 from emulators.pixhawk.stub import PixhawkStub
+from emulators.pty import PtyPort
 from emulators.scip.device import ScanHook, ScipDevice
 from emulators.scip.models import ScannerModel
 from emulators.scip.room import RangeSource
 from emulators.transports import attach, parse_link
+from harness.quiescence import NavigatorTree, Unobservable
 
 # Wall seconds the lockstep start waits for a navigator to open the vertical scanner.
 VERTICAL_GRACE_S = 3.0
+# The horizontal scanner counts as silent once this many of its scan intervals have passed
+# without a scan the navigator owes an answer to.
+SILENT_AFTER_INTERVALS = 1.5
+# Wall seconds between looks at whether the navigator has settled (harness/quiescence.py).
+SETTLE_POLL_S = 0.0003
 LINK_FILES = {"lidar_h": "ttyACM0", "lidar_v": "ttyACM1", "mavlink": "ttyS1"}
 
 
@@ -89,3 +97,76 @@ class DeviceGate:
 
     def navigator_connected(self) -> bool:
         return self.lidar_h.port.connects > 0 or self.stub.links[0].link.port.connects > 0
+
+
+class GapHolds:
+    """Lockstep while the horizontal scanner is silent (a gap, a stall, a pulled cable): after
+    every iteration that wrote to the navigator, simulated time holds until the navigator has
+    taken it all in and waits for more (`quiescence.NavigatorTree.settled`), so what it sends
+    meanwhile (setpoints, a dead-reckoned estimate, a landing) reaches the autopilot at the
+    instant it answers, as between scans. Only for a navigator the harness started and can
+    look at; otherwise, or after one such hold stalls (a navigator that never blocks on its
+    devices), it is off for the run and `note` says why: what the navigator sends during a
+    silence then waits for the next scan's hold (docs/CONTRACT.md "Lockstep")."""
+
+    def __init__(self, loop: EventLoop, lidar_h: ScipDevice, ports: list[PtyPort], timeout_s: float,
+                 note: Callable[[float, str], None]) -> None:
+        self.loop, self.lidar_h, self.ports = loop, lidar_h, ports
+        self.timeout_s = timeout_s
+        self.note = note
+        self.tree: NavigatorTree | None = None
+        self.off = ""  # why these holds are off ("" while they are on)
+        self._last_scan: float | None = None
+        self._interval = lidar_h.period_s
+        self._tx = 0
+        self._checked = self._noted = False
+        loop.add_flush(self._after_iteration)
+
+    def watch(self, tree: NavigatorTree | None, why_not: str = "") -> None:
+        self.tree = tree
+        if tree is None:
+            self.off = why_not or "no navigator process to look at"
+
+    def scan_held(self, now: float) -> None:
+        """A horizontal scan was written that the navigator owes an answer to."""
+        self._last_scan = now
+        s = self.lidar_h.stream
+        if s is not None:
+            self._interval = (s.skip + 1) * self.lidar_h.period_s
+
+    def silent(self, now: float) -> bool:
+        return (self._last_scan is not None
+                and now - self._last_scan > SILENT_AFTER_INTERVALS * self._interval)
+
+    def _after_iteration(self) -> None:
+        tx = sum(p.tx_bytes for p in self.ports)
+        wrote, self._tx = tx != self._tx, tx
+        now = self.loop.clock.now
+        if not wrote or self.loop.holding or not self.silent(now) or self.loop.mode != "lockstep":
+            return
+        if not self._checked and not self.off:
+            self._checked = True
+            try:
+                assert self.tree is not None
+                self.tree.check(self.ports)
+            except Unobservable as e:
+                self.off = str(e)
+        if self.off:
+            if not self._noted:
+                self._noted = True
+                self.note(now, f"lockstep: holds while the horizontal scanner is silent are off: "
+                               f"{self.off}")
+            return
+        self.loop.hold(self._settled, self.timeout_s, f"navigator settling at t={now:.3f}s",
+                       poll_s=SETTLE_POLL_S, on_timeout=self._never_settled)
+
+    def _never_settled(self) -> None:
+        self.off = f"it never settled within {self.timeout_s:g} s (it never blocks on its devices)"
+
+    def _settled(self) -> bool:
+        assert self.tree is not None
+        try:
+            return self.tree.settled(self.ports)
+        except Unobservable as e:
+            self.off = str(e)
+            return True

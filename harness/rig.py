@@ -20,13 +20,14 @@ from emulators.pixhawk.stub import PixhawkStub
 from emulators.pixhawk.vehicle import AirframeParams, Vehicle
 from emulators.pty import OutputBatch, PtyPort
 from emulators.scip.device import ScipDevice
-from harness.devices import DeviceGate, ScannerSpec, scanner_pair
+from harness.devices import DeviceGate, GapHolds, ScannerSpec, scanner_pair
 from harness.faults import FaultSchedule, FaultTargets, ScannerTarget
 from harness.frames import vpe_to_map
 from harness.impair import ImpairedView
 from harness.judge import Evidence
 from harness.mission import mission_path_map
 from harness.pilot import Pilot
+from harness.quiescence import NavigatorTree
 from harness.raycast import ScannerView
 from harness.record import ESTIMATE, EVENTS, FAULTS, SETPOINT, TRUTH, Recorder
 from harness.scenario import Scenario
@@ -78,6 +79,7 @@ class Rig:
         self.flight_start: float | None = None
         self._answers = 0
         self._setpoints = 0
+        self._scans_owed = 0  # intact horizontal scans written: each owes one estimate
         self._scan_count = 0
         self._last_scan_xy: np.ndarray | None = None
         self._map_points: list[np.ndarray] = []
@@ -135,9 +137,10 @@ class Rig:
         self.lidar_v.port.tap = lambda d, b, t: self.rec.raw("lidar_v", d, t, b)
         # Each iteration's output to a pty goes out in one write per port, in order.
         self._out_batch = OutputBatch()
-        for port in (self.lidar_h.port, self.lidar_v.port, getattr(self.stub.links[0].link, "port", None)):
-            if isinstance(port, PtyPort):
-                port.batch = self._out_batch
+        ptys = [p for p in (self.lidar_h.port, self.lidar_v.port, getattr(self.stub.links[0].link, "port", None))
+                if isinstance(p, PtyPort)]
+        for port in ptys:
+            port.batch = self._out_batch
         self.loop.add_flush(self._out_batch.flush)
         # Realtime: each port's output leaves at its own time from the emitter's thread, the
         # loop running ahead to have it ready (emulators/emitter.py). Lockstep has no wall time;
@@ -147,6 +150,10 @@ class Rig:
                  *(getattr(lk.link, "port", None) for lk in self.stub.links)]
         self.paced_ports = [p for p in ports if isinstance(p, PtyPort)]
         self._pace = not self.lockstep and len(self.paced_ports) == len(ports)
+        # While the horizontal scanner is silent, time holds after each write until the
+        # navigator has settled (added after the batch: its flush has written by then).
+        self._gaps = GapHolds(self.loop, self.lidar_h, ptys, stall_timeout_s,
+                              lambda t, text: self.rec.log(t, "harness", text))
         # The plant's steps between other events run in one iteration while the session would
         # see nothing to act on (see `_unobserved`).
         self._mission_done_seen = False
@@ -186,8 +193,10 @@ class Rig:
         kind = msg.get_type()
         if kind == "VISION_POSITION_ESTIMATE":
             x, y, z, yaw = vpe_to_map(msg.x, msg.y, msg.z, msg.yaw)
-            # Stamped with the time of the scan it answers (the latest one written).
-            self.est_rows.append((self._scan_time if self._scan_time is not None else now, x, y, z, yaw))
+            # Stamped with the time of the scan it answers (the latest one written); one that
+            # answers no scan (dead reckoning while the scanner is silent) with its arrival.
+            owed = self._answers < self._scans_owed and self._scan_time is not None
+            self.est_rows.append((self._scan_time if owed else now, x, y, z, yaw))
             self._answers += 1
             w = self.frame.map_to_world(np.array([x, y, z]))
             self.rec.pose(ESTIMATE, self.est_rows[-1][0], "world", tuple(w), (0.0, 0.0, float(self.frame.yaw_map_to_world(yaw))))
@@ -240,6 +249,8 @@ class Rig:
                 self._last_scan_xy = np.column_stack([rr * np.cos(aa), rr * np.sin(aa)])
         if not dev.last_scan_intact:
             return  # corrupted or torn on purpose: a correct navigator drops it, nothing to wait for
+        self._scans_owed = max(self._scans_owed, self._answers) + 1
+        self._gaps.scan_held(now)
         n0, s0 = self._answers, self._setpoints
         # Lockstep: simulated time stands still until the navigator answers this scan with its
         # estimate, and with a setpoint too once it has started sending them.
@@ -288,6 +299,9 @@ class Rig:
 
     def gate(self) -> None:
         self._gate.hold_until_ready()
+
+    def settle_with(self, tree: NavigatorTree | None, why_not: str = "") -> None:
+        self._gaps.watch(tree, why_not)
 
     def answers(self) -> int:
         return self._answers

@@ -26,6 +26,7 @@ from typing import Protocol
 from emulators.loop import EventLoop
 from harness import interrupt
 from harness.process import NavProcess, expand
+from harness.quiescence import NavigatorTree
 
 # Sim seconds the navigator gets after landing and disarming to exit on its own.
 EXIT_GRACE_S = 5.0
@@ -123,6 +124,10 @@ class Bench(Protocol):
     def gate(self) -> None:
         """Lockstep: hold simulated time while the navigator sets up its devices."""
 
+    def settle_with(self, tree: NavigatorTree | None, why_not: str = "") -> None:
+        """Lockstep: the navigator's processes, to hold time for while its scans are silent
+        (None, and why, when they cannot be looked at)."""
+
     def answers(self) -> int:
         """Estimates received so far."""
 
@@ -169,6 +174,7 @@ class Session:
         self.link_dir = Path(tempfile.mkdtemp(prefix=link_prefix))
         self.values: dict[str, str] = {}
         self.nav: NavProcess | ExternalNavigator | None = None
+        self.tree: NavigatorTree | None = None
         self.open_timeout_s = OPEN_TIMEOUT_S
         self._closed = False
 
@@ -205,6 +211,11 @@ class Session:
         assert self.nav is not None, "start the navigator first"
         nav, loop = self.nav, bench.loop
         answers_seen = bench.answers()
+        if isinstance(nav, NavProcess) and nav.pid is not None:
+            self.tree = self.tree or NavigatorTree(nav.pid)
+            bench.settle_with(self.tree)
+        else:
+            bench.settle_with(None, "an attached navigator: its processes are not ours to look at")
         with interrupt.driving():
             return self._drive(bench, quiet, nav, loop, answers_seen)
 
@@ -256,6 +267,8 @@ class Session:
         exit status (None if it never started). Safe to call twice."""
         grace = INTERRUPTED_STOP_GRACE_S if interrupted else STOP_GRACE_S
         status = self.nav.stop(grace) if self.nav is not None else None
+        if self.tree is not None:
+            self.tree.close()
         if self._closed:
             return status
         self._closed = True

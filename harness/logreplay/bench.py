@@ -97,6 +97,10 @@ class LogBench:
         measured before it listens."""
         self._gate.hold_until_ready()
 
+    def settle_with(self, tree: object, why_not: str = "") -> None:
+        """A log's scans come as they were recorded: its silences are no faults to ride through,
+        so no holds are taken for them."""
+
     def navigator_connected(self) -> bool:
         return self._gate.navigator_connected()
 

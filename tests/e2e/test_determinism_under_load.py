@@ -1,6 +1,7 @@
 """Lockstep owes nothing to wall time: the same scenario flown several times while every core is
 kept busy (busy processes with random short sleeps, started and stopped by the test) gives the
-same bytes each way on every link, and the same trajectories."""
+same bytes each way on every link, and the same trajectories; also through a gap in the
+horizontal scans, where time holds until the navigator has settled instead of until it answers."""
 
 import sys
 from pathlib import Path
@@ -14,8 +15,8 @@ from harness.run import RunOptions, run_scenario
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "tools"))
 from load import Load  # noqa: E402
 
-HOP = Path(__file__).parent / "data" / "hop.toml"
-RUNS = 4
+DATA = Path(__file__).parent / "data"
+RUNS = {"hop": 4, "hop_gap": 3}
 
 pytestmark = [
     pytest.mark.e2e,
@@ -23,11 +24,13 @@ pytestmark = [
 ]
 
 
-def test_every_byte_is_the_same_in_every_run_under_load(tmp_path):
+@pytest.mark.parametrize("name", list(RUNS))
+def test_every_byte_is_the_same_in_every_run_under_load(tmp_path, name):
     runs = []
     with Load():
-        for i in range(RUNS):
-            res = run_scenario(find_scenario(HOP), RunOptions(out=tmp_path / f"run{i}", quiet=True))
+        for i in range(RUNS[name]):
+            res = run_scenario(find_scenario(DATA / f"{name}.toml"),
+                               RunOptions(out=tmp_path / f"run{i}", quiet=True))
             assert res.passed, res.summary()
             runs.append((res, read_run(res.files["mcap"]).link_bytes()))
     first, first_bytes = runs[0]

@@ -1,0 +1,95 @@
+"""The holds taken while the horizontal scanner is silent: only then, after an iteration that wrote
+to the navigator; and when the navigator cannot be looked at, none at all, with one note saying
+why (an attached navigator's bytes then wait for the next scan's hold, as before)."""
+
+import subprocess
+import sys
+import time
+
+from emulators.loop import EventLoop, SimClock
+from emulators.pty import OutputBatch, PtyPort
+from emulators.scip.device import ScipDevice
+from harness.devices import GapHolds
+from harness.quiescence import NavigatorTree
+
+READER = """
+import os, select, sys
+fd = os.open(sys.argv[1], os.O_RDWR | os.O_NOCTTY)
+while True:
+    select.select([fd], [], [])
+    os.read(fd, 4096)
+"""
+
+
+def _bench(tmp_path):
+    clock = SimClock()
+    loop = EventLoop(clock, mode="lockstep", read_only_while_held=True)
+    lidar_h = ScipDevice("UTM-30LX", clock, link=tmp_path / "ttyACM0", instant=True)
+    port = PtyPort(tmp_path / "ttyS1")
+    batch = OutputBatch()
+    port.batch = batch
+    loop.add(port)
+    loop.add_flush(batch.flush)
+    notes: list[tuple[float, str]] = []
+    gaps = GapHolds(loop, lidar_h, [port], 1.0, lambda t, text: notes.append((t, text)))
+    return clock, loop, lidar_h, port, gaps, notes
+
+
+def _connect(loop: EventLoop, port: PtyPort) -> subprocess.Popen:
+    child = subprocess.Popen([sys.executable, "-c", READER, port.path])
+    deadline = time.monotonic() + 5.0
+    while not port.connected:
+        assert time.monotonic() < deadline, "the reader never opened the port"
+        loop.run_once()
+    return child
+
+
+def test_holds_come_only_while_the_scanner_is_silent_and_only_after_a_write(tmp_path):
+    clock, loop, lidar_h, port, gaps, notes = _bench(tmp_path)
+    child = _connect(loop, port)
+    tree = NavigatorTree(child.pid)
+    gaps.watch(tree)
+    try:
+        gaps.scan_held(0.0)  # interval: the model's 25 ms (no stream yet)
+        holds = loop.stats.holds
+        clock.now = 0.03  # within 1.5 intervals: not silent
+        port.write(b"attitude", clock.now)
+        loop.run_once()
+        assert loop.stats.holds == holds and not loop.holding
+        clock.now = 0.05  # silent, nothing written: nothing to wait for
+        loop.run_once()
+        assert not loop.holding
+        port.write(b"attitude", clock.now)
+        loop.run_once()
+        assert loop.holding  # held until the reader has taken it in and waits again
+        deadline = time.monotonic() + 5.0
+        while loop.holding:
+            assert time.monotonic() < deadline, "the hold never released"
+            loop.run_once()
+        assert clock.now == 0.05 and loop.stats.stalls == 0 and not notes
+    finally:
+        child.kill()
+        child.wait()
+        tree.close()
+        port.close()
+        lidar_h.close()
+
+
+def test_without_a_navigator_to_look_at_there_are_no_holds_and_one_note(tmp_path):
+    clock, loop, lidar_h, port, gaps, notes = _bench(tmp_path)
+    child = _connect(loop, port)
+    gaps.watch(None, "an attached navigator")
+    try:
+        gaps.scan_held(0.0)
+        for k in range(1, 4):
+            clock.now = 0.1 * k
+            port.write(b"attitude", clock.now)
+            loop.run_once()
+            assert not loop.holding
+        assert notes == [(0.1, "lockstep: holds while the horizontal scanner is silent are off: "
+                               "an attached navigator")]
+    finally:
+        child.kill()
+        child.wait()
+        port.close()
+        lidar_h.close()
