@@ -203,6 +203,9 @@ pub struct Config {
     pub tilt_acceleration: bool,
     /// Linear drag of the airframe per unit mass, 1/s: acceleration = g tan(tilt) - drag * v.
     pub drag_per_s: f64,
+    /// Below this height (the last one measured) the vehicle rests on its legs: its horizontal
+    /// velocity is zero and a tilt accelerates nothing; above it the tilt model holds, metres.
+    pub liftoff_height_m: f64,
     /// A gap between scans longer than this counts as scanner loss: the pose is dead-reckoned
     /// through it on the attitude stream (`dead_reckon_max_s`), else velocity and prediction
     /// restart from rest, seconds.
@@ -218,6 +221,10 @@ pub struct Config {
     pub dead_reckon_accel_sigma_mps2: f64,
     /// ... plus the error of the velocity at the gap's start times the gap, m/s.
     pub dead_reckon_velocity_sigma_mps: f64,
+    /// The velocity a gap starts from is the mean over this much of the frames before it, not
+    /// the per-frame filter's (at 40 Hz that one carries a few tenths of a m/s of the
+    /// positions' noise, a metre over 2 s of dead reckoning); 0 uses the filter's, seconds.
+    pub dead_reckon_velocity_window_s: f64,
     /// After a gap, point and line gates widen by twice the uncertainty up to this, metres;
     /// never beyond half the spacing of the reference's own features along an axis (a
     /// repeated structure one period away must not fit).
@@ -227,8 +234,8 @@ pub struct Config {
     /// While the scanner is silent, also send the dead-reckoned pose (within
     /// `dead_reckon_max_sigma_m`) as VISION_POSITION_ESTIMATE, for an autopilot that declares
     /// its position lost after half a second without vision (PX4's EKF2 dead-reckons on its
-    /// own for EKF2_NOAID_TOUT). Off: a lockstep harness reads what is sent during a gap only
-    /// after it, where a late pose does harm.
+    /// own for EKF2_NOAID_TOUT). On by default: without it a 2 s gap at cruise lands the
+    /// vehicle (docs/METHOD_NOTES.md, "Scanner gaps").
     pub coast_vision: bool,
 
     // --- step 8: height ---
@@ -292,6 +299,7 @@ impl Default for Config {
             },
             floor_clearance_m: 0.15,
             floor_filter_min_height_m: 0.4,
+            liftoff_height_m: 0.05,
             ceiling_clearance_m: 0.15,
             jump_base_m: 0.2,
             jump_per_m: 0.05,
@@ -346,9 +354,10 @@ impl Default for Config {
             dead_reckon_max_s: 8.0,
             dead_reckon_accel_sigma_mps2: 0.1,
             dead_reckon_velocity_sigma_mps: 0.05,
+            dead_reckon_velocity_window_s: 0.5,
             reacquire_gate_max_m: 0.6,
             dead_reckon_max_sigma_m: 0.5,
-            coast_vision: false,
+            coast_vision: true,
             floor_max_tilt_deg: 8.0,
             floor_group_m: 0.10,
             floor_min_length_m: 0.2,
@@ -448,6 +457,10 @@ impl Config {
                 self.dead_reckon_velocity_sigma_mps,
             ),
             ("reacquire_gate_max_m", self.reacquire_gate_max_m),
+            (
+                "dead_reckon_velocity_window_s",
+                self.dead_reckon_velocity_window_s,
+            ),
             ("dead_reckon_max_sigma_m", self.dead_reckon_max_sigma_m),
             ("dmin_m", self.dmin_m),
             ("jump_base_m", self.jump_base_m),
@@ -476,6 +489,7 @@ impl Config {
             ("motion_yaw_accel_dps2", self.motion_yaw_accel_dps2),
             ("floor_jump_m", self.floor_jump_m),
             ("drag_per_s", self.drag_per_s),
+            ("liftoff_height_m", self.liftoff_height_m),
             ("floor_max_tilt_deg", self.floor_max_tilt_deg),
             ("floor_group_m", self.floor_group_m),
             ("floor_min_length_m", self.floor_min_length_m),

@@ -120,6 +120,10 @@ pub struct Localizer {
     /// Uncertainty of the dead-reckoned pose the next frame starts from after a gap, metres
     /// (0: no gap, the normal gates).
     reacquire_sigma: f64,
+    /// Time and position of the frames within `dead_reckon_velocity_window_s`, oldest first.
+    recent: std::collections::VecDeque<(f64, [f64; 2])>,
+    /// Time of the last frame whose matches observed both directions.
+    observed_both_t: Option<f64>,
 }
 
 impl Localizer {
@@ -174,6 +178,8 @@ impl Localizer {
             est: Estimate::default(),
             coast: None,
             reacquire_sigma: 0.0,
+            recent: std::collections::VecDeque::new(),
+            observed_both_t: None,
         }
     }
 
@@ -217,6 +223,9 @@ impl Localizer {
                 0.0
             }
         };
+        if dt == 0.0 {
+            self.recent.clear(); // a mean velocity across a gap or a restart means nothing
+        }
         if t.is_finite() {
             self.last_t = Some(t);
         }
@@ -235,10 +244,14 @@ impl Localizer {
             c.dmax_m,
         );
         // Tilted, the scan plane meets the floor: a straight "wall" across the heading whose
-        // offset moves with pitch. Drop beams that end near the floor once the height is known
-        // and clear of it (on the ground the whole plane is near the floor).
-        if self.height_ok && self.z > c.floor_filter_min_height_m {
-            proj.min_z = -self.z + c.floor_clearance_m;
+        // offset moves with pitch. Drop beams that end near the floor once the height is known,
+        // and near the ground always (taking off, the vertical scanner may lose the floor for a
+        // few frames; the last height is then within centimetres). There the clearance shrinks
+        // to half the scanner's own height above the floor, so that a level plane keeps every
+        // beam while the floor's line under a tilt is dropped.
+        if self.height_ok || self.z <= c.floor_filter_min_height_m {
+            let scanner_height = self.z + proj.offset[2];
+            proj.min_z = -self.z + c.floor_clearance_m.min(0.5 * scanner_height);
         }
         // Likewise the ceiling, once the vertical scanner has seen it: tilted, the scan plane
         // meets it in a straight line across the heading (through a window or a door too) that

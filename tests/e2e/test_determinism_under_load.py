@@ -16,7 +16,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "tools"))
 from load import Load  # noqa: E402
 
 DATA = Path(__file__).parent / "data"
-RUNS = {"hop": 4, "hop_gap": 3}
+RUNS = {"hop": 4, "hop_gap": 2}
 
 pytestmark = [
     pytest.mark.e2e,

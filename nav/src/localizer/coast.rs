@@ -47,7 +47,7 @@ impl Localizer {
                 since: last,
                 t: last,
                 pos: self.pos,
-                vel: self.vel,
+                vel: self.coast_start_velocity(),
             },
         };
         if t <= s.t {

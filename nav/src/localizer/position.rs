@@ -35,8 +35,20 @@ impl Localizer {
         };
         let r = &self.reference;
         let new_pos = [r.pos[0] + t_sol[0], r.pos[1] + t_sol[1]];
-        self.update_velocity(new_pos, acc, v_mid, dt);
+        // An axis observed again after frames on the prediction alone (a corridor's axis, seen
+        // by a jamb now and then): its innovation built up over all of them, not over this
+        // frame's dt; taken per dt, one jamb's few centimetres became a few tenths of a m/s
+        // (at 40 Hz) that the next unobserved stretch flew on.
+        let span = match (self.last_t, self.observed_both_t) {
+            (Some(t), Some(t_both)) if sol.observed == 2 => (t - t_both).max(dt),
+            _ => dt,
+        };
+        if sol.observed == 2 {
+            self.observed_both_t = self.last_t;
+        }
+        self.update_velocity(new_pos, acc, v_mid, dt, span);
         self.pos = new_pos;
+        self.remember_position();
         (sol.points_used, sol.lines_used)
     }
 
@@ -112,12 +124,28 @@ impl Localizer {
 
     /// Integrate the acceleration, correct by the innovation of the mean velocity over the
     /// frame (without acceleration: a low-pass of differenced positions).
-    fn update_velocity(&mut self, new_pos: [f64; 2], acc: [f64; 2], v_mid: [f64; 2], dt: f64) {
+    /// The innovation is spread over `span` (at least `dt`): the time since the position's
+    /// directions were last all observed.
+    fn update_velocity(
+        &mut self,
+        new_pos: [f64; 2],
+        acc: [f64; 2],
+        v_mid: [f64; 2],
+        dt: f64,
+        span: f64,
+    ) {
+        if self.on_ground() {
+            // Resting: differenced positions are noise. A velocity kept from them would be
+            // flown on at take-off, when the far end wall drops out of the tilted plane and the
+            // corridor's axis follows the prediction alone.
+            self.vel = [0.0; 2];
+            return;
+        }
         if dt > 0.0 {
             let k = dt / (self.cfg.velocity_tau_s + dt);
             for i in 0..2 {
-                let measured = (new_pos[i] - self.pos[i]) / dt;
-                self.vel[i] += acc[i] * dt + k * (measured - v_mid[i]);
+                let innovation = (new_pos[i] - self.pos[i] - v_mid[i] * dt) / span;
+                self.vel[i] += acc[i] * dt + k * innovation;
             }
         }
     }
@@ -136,16 +164,18 @@ impl Localizer {
 
     /// Horizontal acceleration in the map frame from the tilt: thrust along the body z axis
     /// with its vertical component holding the weight, less linear drag (`drag_per_s`).
-    /// Zero when `tilt_acceleration` is off, and on the ground (below the floor filter's height).
+    /// Zero when `tilt_acceleration` is off, and on the ground (`on_ground`).
     fn tilt_acceleration(&self, att: Attitude, psi: f64) -> [f64; 2] {
         self.tilt_acceleration_at(att, psi, self.vel)
     }
 
     /// As `tilt_acceleration`, with the drag of velocity `vel` (a dead-reckoned one).
     pub(super) fn tilt_acceleration_at(&self, att: Attitude, psi: f64, vel: [f64; 2]) -> [f64; 2] {
-        // On the ground the airframe rests on its legs whatever its tilt.
-        let airborne = self.height_ok && self.z > self.cfg.floor_filter_min_height_m;
-        if !self.cfg.tilt_acceleration || !airborne {
+        // On the ground the airframe rests on its legs whatever its tilt; off it (from a few
+        // centimetres up, not only once the floor filter acts) the tilt accelerates it: taking
+        // off, a corridor's axis is unobserved (the far end wall drops out of the tilted plane)
+        // and the vehicle already moves under the tilt.
+        if !self.cfg.tilt_acceleration || self.on_ground() {
             return [0.0; 2];
         }
         // Body z in the level frame (FLU, yaw-free).
@@ -166,6 +196,36 @@ impl Localizer {
         ]
     }
 
+    /// Keep this frame's position for the mean velocity a gap starts from.
+    fn remember_position(&mut self) {
+        let (Some(t), window) = (self.last_t, self.cfg.dead_reckon_velocity_window_s) else {
+            return;
+        };
+        self.recent.push_back((t, self.pos));
+        while self.recent.front().is_some_and(|&(t0, _)| t - t0 > window) {
+            self.recent.pop_front();
+        }
+    }
+
+    /// The velocity a gap starts from: the mean over the recent frames when they span at least
+    /// half the window, the filtered one otherwise (and on the ground: at rest).
+    pub(super) fn coast_start_velocity(&self) -> [f64; 2] {
+        let window = self.cfg.dead_reckon_velocity_window_s;
+        match (self.recent.front(), self.recent.back()) {
+            (Some(&(t0, p0)), Some(&(t1, p1))) if !self.on_ground() && t1 - t0 >= 0.5 * window => {
+                let dt = t1 - t0;
+                [(p1[0] - p0[0]) / dt, (p1[1] - p0[1]) / dt]
+            }
+            _ => self.vel,
+        }
+    }
+
+    /// Below `liftoff_height_m` by the last height measured (the vertical scanner may lose the
+    /// floor for a few frames as the vehicle lifts off).
+    pub(super) fn on_ground(&self) -> bool {
+        self.z < self.cfg.liftoff_height_m
+    }
+
     /// Keyframe policy (docs/METHOD.md step 7, beyond the paper): keep the reference while it still
     /// matches well and the vehicle is near it, so per-frame errors do not add up. A frame with
     /// nothing usable never becomes the reference (the next frame would have nothing to match),
@@ -184,7 +244,15 @@ impl Localizer {
             return true;
         }
         let moved = (self.pos[0] - r.pos[0]).hypot(self.pos[1] - r.pos[1]);
-        (matches < self.cfg.keyframe_min_matches && available > matches)
+        // A wall direction this frame sees and the reference lacks (a corridor's end wall back
+        // in the plane after the tilt of an acceleration): without a new reference the axis it
+        // observes stays on the prediction until the vehicle has moved on.
+        let new_direction = self
+            .cur_lines
+            .iter()
+            .any(|l| r.lines.iter().all(|m| m.class != l.class));
+        new_direction
+            || (matches < self.cfg.keyframe_min_matches && available > matches)
             || moved > self.cfg.keyframe_max_distance_m
             || wrap_pi(psi - r.psi).abs() > self.cfg.keyframe_max_turn_deg.to_radians()
     }
