@@ -32,6 +32,9 @@ def test_a_gap_sweep_at_10_hz_in_the_corridor(tmp_path):
     outcomes = {p.size: p.outcome for p in points}
     assert set(outcomes) == {0.3, 2.0} and set(outcomes.values()) <= {SURVIVED, FAILED_SAFE, UNSAFE}
     assert outcomes[0.3] == SURVIVED  # a gap under the navigator's reset, at 10 Hz
+    # A 2 s gap at 1 m/s: the navigator brakes and dead-reckons, lockstep takes in what it sends
+    # meanwhile, and the mission completes within its bounds (docs/CONTRACT.md "Lockstep").
+    assert outcomes[2.0] == SURVIVED
     (row,) = summary_rows(points)
-    assert row[0] == "drop_frames" and row[2] == "0.3"
+    assert row[0] == "drop_frames" and row[2] == "2"
     print(row)
