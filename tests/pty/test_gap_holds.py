@@ -21,7 +21,18 @@ while True:
 """
 
 
-def _bench(tmp_path):
+SPINNER = """
+import os, sys
+fd = os.open(sys.argv[1], os.O_RDWR | os.O_NOCTTY | os.O_NONBLOCK)
+while True:
+    try:
+        os.read(fd, 4096)
+    except BlockingIOError:
+        pass
+"""
+
+
+def _bench(tmp_path, timeout_s: float = 1.0):
     clock = SimClock()
     loop = EventLoop(clock, mode="lockstep", read_only_while_held=True)
     lidar_h = ScipDevice("UTM-30LX", clock, link=tmp_path / "ttyACM0", instant=True)
@@ -31,12 +42,12 @@ def _bench(tmp_path):
     loop.add(port)
     loop.add_flush(batch.flush)
     notes: list[tuple[float, str]] = []
-    gaps = GapHolds(loop, lidar_h, [port], 1.0, lambda t, text: notes.append((t, text)))
+    gaps = GapHolds(loop, lidar_h, [port], timeout_s, lambda t, text: notes.append((t, text)))
     return clock, loop, lidar_h, port, gaps, notes
 
 
-def _connect(loop: EventLoop, port: PtyPort) -> subprocess.Popen:
-    child = subprocess.Popen([sys.executable, "-c", READER, port.path])
+def _connect(loop: EventLoop, port: PtyPort, script: str = READER) -> subprocess.Popen:
+    child = subprocess.Popen([sys.executable, "-c", script, port.path])
     deadline = time.monotonic() + 5.0
     while not port.connected:
         assert time.monotonic() < deadline, "the reader never opened the port"
@@ -91,5 +102,35 @@ def test_without_a_navigator_to_look_at_there_are_no_holds_and_one_note(tmp_path
     finally:
         child.kill()
         child.wait()
+        port.close()
+        lidar_h.close()
+
+
+def test_a_navigator_that_never_blocks_costs_one_stall_then_no_holds(tmp_path):
+    clock, loop, lidar_h, port, gaps, notes = _bench(tmp_path, timeout_s=0.2)
+    child = _connect(loop, port, SPINNER)
+    tree = NavigatorTree(child.pid)
+    gaps.watch(tree)
+    try:
+        gaps.scan_held(0.0)
+        clock.now = 0.1
+        port.write(b"attitude", clock.now)
+        loop.run_once()
+        assert loop.holding
+        deadline = time.monotonic() + 5.0
+        while loop.holding:
+            assert time.monotonic() < deadline, "the hold never ended"
+            loop.run_once()
+        assert loop.stats.stalls == 1
+        for k in range(2, 5):
+            clock.now = 0.1 * k
+            port.write(b"attitude", clock.now)
+            loop.run_once()
+            assert not loop.holding
+        assert len(notes) == 1 and "never settled within 0.2 s" in notes[0][1]
+    finally:
+        child.kill()
+        child.wait()
+        tree.close()
         port.close()
         lidar_h.close()
