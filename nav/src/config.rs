@@ -443,7 +443,7 @@ impl Config {
     }
 
     /// The keys that must not be negative, with their values.
-    fn non_negative_values(&self) -> [(&'static str, f64); 40] {
+    fn non_negative_values(&self) -> [(&'static str, f64); 42] {
         [
             ("turn_max_deg", self.turn_max_deg),
             ("turn_offset_gate_m", self.turn_offset_gate_m),
