@@ -117,8 +117,7 @@ pub struct Localizer {
     est: Estimate,
     /// The pose dead-reckoned since the last frame (`propagate`).
     coast: Option<coast::Coast>,
-    /// Uncertainty of the dead-reckoned pose the next frame starts from after a gap, metres
-    /// (0: no gap, the normal gates).
+    /// Uncertainty of the pose the frame after a gap starts from, metres (0: normal gates).
     reacquire_sigma: f64,
     /// Time and position of the frames within `dead_reckon_velocity_window_s`, oldest first.
     recent: std::collections::VecDeque<(f64, [f64; 2])>,
@@ -243,12 +242,10 @@ impl Localizer {
             c.dmin_m,
             c.dmax_m,
         );
-        // Tilted, the scan plane meets the floor: a straight "wall" across the heading whose
-        // offset moves with pitch. Drop beams that end near the floor once the height is known,
-        // and near the ground always (taking off, the vertical scanner may lose the floor for a
-        // few frames; the last height is then within centimetres). There the clearance shrinks
-        // to half the scanner's own height above the floor, so that a level plane keeps every
-        // beam while the floor's line under a tilt is dropped.
+        // Tilted, the scan plane meets the floor: a "wall" across the heading that moves with
+        // pitch. Drop beams ending near it once the height is known, and near the ground always
+        // (lifting off, the floor may be lost for a few frames), there within half the scanner's
+        // height above it: a level plane keeps every beam, the floor's line under tilt goes.
         if self.height_ok || self.z <= c.floor_filter_min_height_m {
             let scanner_height = self.z + proj.offset[2];
             proj.min_z = -self.z + c.floor_clearance_m.min(0.5 * scanner_height);
