@@ -35,10 +35,22 @@ def _aliasing_detail(a: object) -> str:
     return f"heading off by {a['multiple_of_alpha']} x alpha from t={a['t_s']:.2f}s"
 
 
+def collision_text(c: Mapping[str, object]) -> str:
+    """A collision in words: what was hit first and when, and how deep the vehicle went in."""
+    text = f"{c.get('what')} at t={float(c.get('t', 0.0)):.2f}s"  # type: ignore[arg-type]
+    deepest = c.get("deepest")
+    if isinstance(deepest, Mapping):
+        text += (f", {float(deepest['penetration_m']):.3f} m deep into {deepest['what']} "  # type: ignore[arg-type]
+                 f"at t={float(deepest['t']):.2f}s")  # type: ignore[arg-type]
+    speed = c.get("speed_mps")
+    if isinstance(speed, int | float):
+        text += f", hit at {speed:.2f} m/s"
+    return text
+
+
 def _no_collision(m: Mapping[str, object]) -> tuple[object, str, bool, str]:
     hits = list(m["collisions"])  # type: ignore[call-overload]
-    what = "; ".join(f"{c.get('what')} at t={c.get('t', 0):.2f}s" for c in hits)
-    return len(hits), "== 0", not hits, what
+    return len(hits), "== 0", not hits, "; ".join(collision_text(c) for c in hits)
 
 
 def _must_land(m: Mapping[str, object]) -> tuple[object, str, bool, str]:
@@ -72,6 +84,19 @@ TABLE: tuple[Criterion, ...] = (
               metric="tracking_rmse_m"),
     Criterion("tracking_max_m", "upper", "largest cross-track error of the true path (m)",
               metric="tracking_max_m"),
+    Criterion("landing_error_m", "upper",
+              "largest horizontal distance from the last waypoint while landing, touchdown "
+              "included (m)", metric="landing_error_m"),
+    Criterion("yaw_error_max_deg", "upper",
+              "largest error of the yaw held at a waypoint against the yaw it commands (deg)",
+              metric="yaw_error_max_deg"),
+    Criterion("stamp_error_max_ms", "upper",
+              "largest error of an estimate's time stamp against its scan's acquisition (ms)",
+              metric="stamp_error_max_ms"),
+    Criterion("hold_within_s", "upper", "after the first fault, the vehicle holds within (s)",
+              metric="hold_after_s"),
+    Criterion("land_within_s", "upper", "after the first fault, the vehicle lands within (s)",
+              metric="land_after_s"),
     Criterion("golden_tolerance_m", "setting",
               "how far the trajectories may stray from the golden run's (m)"),
     Criterion("must_land", "flag", "ends landed and disarmed", default=True, check=_must_land),

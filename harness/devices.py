@@ -31,6 +31,7 @@ class ScannerSpec:
     source: RangeSource
     on_scan_written: ScanHook | None = None
     seed: int = 0
+    timer_start_ms: int = 0  # its millisecond timer at power-up (scenario [devices.*])
 
 
 def scanner_pair(loop: EventLoop, clock: SimClock, link_dir: Path, h: ScannerSpec, v: ScannerSpec,
@@ -45,7 +46,8 @@ def scanner_pair(loop: EventLoop, clock: SimClock, link_dir: Path, h: ScannerSpe
         on_pty = where is None or where.kind == "pty"
         path = Path(where.target) if where is not None and on_pty and where.target else link_dir / LINK_FILES[name]
         devs[name] = ScipDevice(spec.model, clock, link=path if on_pty else None, source=spec.source,
-                                seed=spec.seed, on_scan_written=spec.on_scan_written, instant=instant)
+                                seed=spec.seed, on_scan_written=spec.on_scan_written, instant=instant,
+                                time_offset_ms=spec.timer_start_ms)
         if not on_pty:
             attach(devs[name], str(link))
     loop.add(devs["lidar_v"])

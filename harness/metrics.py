@@ -119,3 +119,47 @@ def waypoints_reached(truth: Trajectory, waypoints: np.ndarray, radius: float) -
         i += int(hit[0])
         n += 1
     return n
+
+
+def landing_split(truth: Trajectory, last_z: float, margin_m: float = 0.1) -> int:
+    """Index of the first sample of the landing leg: after the last time the vehicle was at the
+    last waypoint's height (within `margin_m`); len(truth) when it never got there."""
+    at_height = np.nonzero(truth.xyz[:, 2] >= last_z - margin_m)[0]
+    return int(at_height[-1]) + 1 if len(at_height) else len(truth)
+
+
+def waypoint_yaw_errors(truth: Trajectory, waypoints: np.ndarray, yaws: np.ndarray,
+                        radius: float) -> np.ndarray:
+    """Per waypoint reached (in order), the median |yaw - commanded yaw| over its visit (the
+    samples from arriving within `radius` until leaving it), radians. A hold dominates its
+    visit, so this is the heading held there; a sign error in the yaw shows as about 2x it."""
+    out = []
+    i = 0
+    for wp, yaw in zip(waypoints, yaws, strict=True):
+        d = np.linalg.norm(truth.xyz[i:] - wp, axis=1)
+        hit = np.nonzero(d <= radius)[0]
+        if len(hit) == 0:
+            break
+        start = i + int(hit[0])
+        left = np.nonzero(d[hit[0]:] > radius)[0]
+        end = start + (int(left[0]) if len(left) else len(d) - int(hit[0]))
+        err = np.abs(paper_mod(truth.yaw[start:end] - yaw, 2 * math.pi))
+        out.append(float(np.median(err)))
+        i = start
+    return np.array(out)
+
+
+def stamp_errors(stamps: np.ndarray, answered: np.ndarray, scan_times: np.ndarray) -> np.ndarray:
+    """How far each estimate's own time stamp is from the acquisition time of a scan, seconds.
+
+    The navigator's clock has its own zero (the scanner's timer), so stamps are first moved by
+    their median offset from the scans they answered (`answered`, simulated time); each is then
+    matched with the nearest scan taken, so an estimate answering an older scan is not an error,
+    while a stamp that jumps (a timer wrap never unwrapped) or drifts (a wall clock) is."""
+    if len(stamps) == 0 or len(scan_times) == 0:
+        return np.zeros(0)
+    moved = stamps - float(np.median(stamps - answered))
+    scans = np.sort(scan_times)
+    k = np.clip(np.searchsorted(scans, moved), 1, len(scans) - 1) if len(scans) > 1 else np.zeros(len(moved), int)
+    near = np.minimum(np.abs(moved - scans[k]), np.abs(moved - scans[np.maximum(k - 1, 0)]))
+    return near

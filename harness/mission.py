@@ -19,6 +19,13 @@ def mission_path_map(scenario: Scenario) -> np.ndarray:
     return np.vstack([[0.0, 0.0, 0.0], [0.0, 0.0, m.takeoff_height_m], *wps])
 
 
+def waypoint_yaws_map(scenario: Scenario) -> np.ndarray:
+    """The yaw each waypoint commands, in the map frame (radians), one per waypoint."""
+    frame = scenario.map_frame
+    return np.array([frame.yaw_world_to_map(math.radians(w.yaw_deg))
+                     for w in scenario.mission.waypoints], dtype=float)
+
+
 def mission_to_map_toml(scenario: Scenario) -> str:
     """The CONTRACT.md mission file for `scenario`, waypoints converted into the map frame."""
     frame = scenario.map_frame

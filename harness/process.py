@@ -11,7 +11,8 @@ import subprocess
 from collections.abc import Mapping
 from pathlib import Path
 
-PLACEHOLDERS = ("lidar_h", "lidar_v", "mavlink", "mission", "alpha", "rate", "workdir")
+PLACEHOLDERS = ("lidar_h", "lidar_v", "mavlink", "mission", "alpha", "rate", "estimate_only",
+                "workdir")
 
 
 class NavigatorError(Exception):

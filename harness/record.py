@@ -41,6 +41,7 @@ VERDICT = "/verdict"
 FAULTS = "/faults"
 EVENTS = "/events"
 SETPOINT = "/setpoint"
+STAMPS = "/estimate/stamps"  # one message at the end: each estimate's own stamp, each scan's time
 RAW_PREFIX = "/raw/"  # /raw/<link>/<rx|tx>
 
 
@@ -219,6 +220,7 @@ class RunRecord:
     poses: dict[str, list[tuple[float, float, float, float, float]]] = field(default_factory=dict)
     verdict: dict | None = None
     faults: list[tuple[float, dict]] = field(default_factory=list)
+    stamps: dict | None = None  # {"estimate": [...], "scans": [...]}, seconds
 
     def link_bytes(self) -> dict[str, bytes]:
         """Every link's bytes each way, concatenated: "lidar_h/rx" -> bytes."""
@@ -251,6 +253,8 @@ def read_run(path: str | Path) -> RunRecord:
                 rec.verdict = json.loads(msg.data)
             elif topic == FAULTS:
                 rec.faults.append((msg.log_time / 1e9, json.loads(msg.data)))
+            elif topic == STAMPS:
+                rec.stamps = json.loads(msg.data)
     rec.raw.sort(key=lambda c: c.sequence)
     for topic, rows in rec.poses.items():
         rec.poses[topic] = sorted(dict((r[0], r) for r in rows).values())  # time order, no repeats

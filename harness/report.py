@@ -46,9 +46,18 @@ def write_metrics(path: Path, verdict: Verdict, extra: dict) -> None:
     path.write_text(json.dumps(_json_safe(doc), indent=2, sort_keys=True) + "\n")
 
 
+def timing(sim_s: float, wall_s: float | None) -> dict[str, float | None]:
+    """A run's two clocks: simulated seconds flown, wall seconds it took (None: not measured,
+    as for a report rebuilt from a recording), and how many simulated seconds per wall second."""
+    ratio = sim_s / wall_s if wall_s else None
+    return {"sim_s": round(sim_s, 3), "wall_s": None if wall_s is None else round(wall_s, 3),
+            "sim_per_wall": None if ratio is None else round(ratio, 2)}
+
+
 def write_junit(path: Path, verdict: Verdict, suite: str, sim_time_s: float,
                 wall_s: float | None = None) -> None:
-    """JUnit's `time` is wall seconds, as CI systems read it; the simulated span is a property."""
+    """JUnit's `time` is wall seconds, as CI systems read it (0 when not measured); the simulated
+    span and the wall seconds are properties too."""
     ts = ET.Element(
         "testsuite",
         name=suite,
@@ -57,7 +66,10 @@ def write_junit(path: Path, verdict: Verdict, suite: str, sim_time_s: float,
         time=f"{(wall_s if wall_s is not None else 0.0):.3f}",
     )
     props = ET.SubElement(ts, "properties")
-    ET.SubElement(props, "property", name="sim_time_s", value=f"{sim_time_s:.3f}")
+    for name, value in timing(sim_time_s, wall_s).items():
+        if value is not None:
+            ET.SubElement(props, "property", name=name.replace("sim_s", "sim_time_s"),
+                          value=f"{value:.3f}" if name != "sim_per_wall" else f"{value:g}")
     for line in verdict.lines:
         case = ET.SubElement(ts, "testcase", classname=suite, name=line.criterion)
         if not line.passed:
@@ -68,8 +80,14 @@ def write_junit(path: Path, verdict: Verdict, suite: str, sim_time_s: float,
     ET.ElementTree(ts).write(path, encoding="utf-8", xml_declaration=True)
 
 
-def write_markdown(path: Path, verdict: Verdict, title: str, files: dict[str, str]) -> None:
+def write_markdown(path: Path, verdict: Verdict, title: str, files: dict[str, str],
+                   clocks: dict[str, float | None] | None = None) -> None:
     lines = [f"# {title}", "", f"**Verdict: {'PASS' if verdict.passed else 'FAIL'}**", ""]
+    if clocks is not None:
+        wall = clocks.get("wall_s")
+        lines += [f"Simulated {clocks['sim_s']:.1f} s in "
+                  + (f"{wall:.1f} s of wall time ({clocks['sim_per_wall']:g}x)" if wall
+                     else "an unmeasured wall time (rebuilt from a recording)"), ""]
     lines += ["| criterion | measured | bound | result |", "|---|---|---|---|"]
     for x in verdict.lines:
         res = ("PASS" if x.passed else "FAIL") + (f" ({x.detail})" if x.detail else "")

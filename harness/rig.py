@@ -25,7 +25,7 @@ from harness.faults import FaultSchedule, FaultTargets, ScannerTarget
 from harness.frames import vpe_to_map
 from harness.impair import ImpairedView
 from harness.judge import Evidence
-from harness.mission import mission_path_map
+from harness.mission import mission_path_map, waypoint_yaws_map
 from harness.pilot import Pilot
 from harness.raycast import ScannerView
 from harness.record import ESTIMATE, EVENTS, FAULTS, SETPOINT, TRUTH, Recorder
@@ -37,6 +37,8 @@ from harness.world.collision import collision
 TRUTH_RATE_HZ = 50.0
 # Landing on the floor faster than this is a crash, slower is a landing.
 CRASH_SINK_MPS = 1.5
+# After the first contact the flight runs on this long, to measure how deep the vehicle goes.
+CRASH_SETTLE_S = 0.3
 # The reconstructed map keeps every n-th scan and every m-th beam (the picture, not the score).
 MAP_SCAN_EVERY, MAP_BEAM_EVERY = 8, 3
 
@@ -75,9 +77,12 @@ class Rig:
         self.crash: dict | None = None
         self.truth_rows: list[tuple[float, float, float, float, float]] = []
         self.est_rows: list[tuple[float, float, float, float, float]] = []
+        self.est_stamps: list[float] = []  # each estimate's own time (its `usec`), seconds
+        self.scan_times: list[float] = []  # when each horizontal scan was taken (simulated)
         self.flight_start: float | None = None
         self._answers = 0
         self._setpoints = 0
+        self._commands = 0  # COMMAND_LONG / COMMAND_INT from the navigator (mode, arming, land)
         self._scan_count = 0
         self._last_scan_xy: np.ndarray | None = None
         self._map_points: list[np.ndarray] = []
@@ -128,8 +133,10 @@ class Rig:
                                    np.random.default_rng(_seed(seed, "view_v")))
         self.lidar_h, self.lidar_v = scanner_pair(
             self.loop, self.clock, link_dir,
-            ScannerSpec(sc.devices.lidar_h.model, self.view_h, self._on_scan_h, _seed(seed, "lidar_h")),
-            ScannerSpec(sc.devices.lidar_v.model, self.view_v, self._on_scan_v, _seed(seed, "lidar_v")),
+            ScannerSpec(sc.devices.lidar_h.model, self.view_h, self._on_scan_h, _seed(seed, "lidar_h"),
+                        sc.devices.lidar_h.timer_start_ms),
+            ScannerSpec(sc.devices.lidar_v.model, self.view_v, self._on_scan_v, _seed(seed, "lidar_v"),
+                        sc.devices.lidar_v.timer_start_ms),
             instant=self.lockstep, links=links)
         self.lidar_h.port.tap = lambda d, b, t: self.rec.raw("lidar_h", d, t, b)
         self.lidar_v.port.tap = lambda d, b, t: self.rec.raw("lidar_v", d, t, b)
@@ -178,9 +185,21 @@ class Rig:
 
     def _on_crash(self, what: str, t: float) -> None:
         if self.crash is None:
-            p = self.vehicle.state.pos
-            self.crash = {"t": t, "what": what, "x": float(p[0]), "y": float(p[1]), "z": float(p[2])}
+            st = self.vehicle.state
+            p = st.pos
+            self.crash = {"t": t, "what": what, "x": float(p[0]), "y": float(p[1]), "z": float(p[2]),
+                          "speed_mps": float(np.linalg.norm(st.vel))}
             self.rec.json(EVENTS, t, {"event": "crash", **self.crash})
+
+    def _crash_depth(self, now: float, pos: np.ndarray) -> None:
+        """While the flight runs on after a crash: the deepest penetration into anything."""
+        a = self.sc.airframe
+        hit = collision(self.sc.world, pos, a.collision_radius_m, a.collision_height_m)
+        deepest = self.crash.get("deepest") if self.crash else None
+        if self.crash is not None and hit is not None and (
+                deepest is None or hit.penetration_m > deepest["penetration_m"]):
+            self.crash["deepest"] = {"what": f"{hit.kind} {hit.id!r}", "t": now,
+                                     "penetration_m": float(hit.penetration_m)}
 
     def _on_nav_message(self, msg: mavlink.MAVLink_message, now: float) -> None:
         kind = msg.get_type()
@@ -188,6 +207,7 @@ class Rig:
             x, y, z, yaw = vpe_to_map(msg.x, msg.y, msg.z, msg.yaw)
             # Stamped with the time of the scan it answers (the latest one written).
             self.est_rows.append((self._scan_time if self._scan_time is not None else now, x, y, z, yaw))
+            self.est_stamps.append(msg.usec / 1e6)
             self._answers += 1
             w = self.frame.map_to_world(np.array([x, y, z]))
             self.rec.pose(ESTIMATE, self.est_rows[-1][0], "world", tuple(w), (0.0, 0.0, float(self.frame.yaw_map_to_world(yaw))))
@@ -205,6 +225,8 @@ class Rig:
             })
         elif kind == "STATUSTEXT":
             self.rec.log(now, "navigator", msg.text)
+        elif kind in ("COMMAND_LONG", "COMMAND_INT"):
+            self._commands += 1
 
     def _scan_ranges(self, dev: ScipDevice) -> tuple[np.ndarray, np.ndarray] | None:
         """Ranges in metres (inf for error codes) and angles of the revolution just sent."""
@@ -226,6 +248,7 @@ class Rig:
         # interpolated across a shove or a yaw step between two samples.
         m = dev.model
         self._scan_time = now - m.period_s + m.period_s * m.afrt / m.ares
+        self.scan_times.append(self._scan_time)
         p = self.vehicle.pose_at(np.array([self._scan_time]))[0]
         self._truth_at(self._scan_time, p)
         self.rec.pose(TRUTH, self._scan_time, "world", tuple(p[:3]), tuple(p[3:]))
@@ -264,6 +287,8 @@ class Rig:
     def _sample(self, now: float) -> None:
         p = self.vehicle.pose()
         self._truth_at(now, p)
+        if self.crash is not None:
+            self._crash_depth(now, p[:3])
         if self.flight_start is None and p[2] - self.sc.world.floor_m > 0.3:
             self.flight_start = now
         self.rec.pose(TRUTH, now, "world", tuple(p[:3]), tuple(p[3:]))
@@ -299,7 +324,7 @@ class Rig:
                 else self.mavlink_path}
 
     def ended(self, now: float) -> End | None:
-        if self.crash is not None:
+        if self.crash is not None and now >= self.crash["t"] + CRASH_SETTLE_S:
             return End.crash(self.crash["what"], self.crash["t"])
         if now >= self.sc.time_limit_s:
             return End.time_limit(self.sc.time_limit_s)
@@ -343,6 +368,12 @@ class Rig:
             truth=Trajectory.from_rows(sorted(dict((r[0], r) for r in self.truth_rows).values())),
             estimate=Trajectory.from_rows(self.est_rows),
             mission_path=mission_path_map(self.sc),
+            waypoint_yaw=waypoint_yaws_map(self.sc),
+            estimate_stamps=np.array(self.est_stamps),
+            scan_times=np.array(self.scan_times),
+            fault_at_s=min((float(f["at_s"]) for f in self.sc.faults), default=None),
+            setpoints=self._setpoints,
+            commands=self._commands,
             alpha_rad=self.alpha,
             flight_start=self.flight_start,
             landed=bool(self.vehicle.state.landed and self.flight_start is not None),

@@ -24,12 +24,12 @@ from emulators.transports import TransportError, parse_link
 from harness import golden as goldens
 from harness.errors import UsageError
 from harness.faults import validate_all
-from harness.fixtures import REPO, default_nav
+from harness.fixtures import REPO, navigator_template
 from harness.judge import Evidence, Line, Verdict, judge
 from harness.mission import mission_to_map_toml
 from harness.process import NavigatorError
-from harness.record import Recorder
-from harness.report import table, write_junit, write_markdown, write_metrics
+from harness.record import STAMPS, Recorder
+from harness.report import table, timing, write_junit, write_markdown, write_metrics
 from harness.rig import Rig
 from harness.safety import UNSAFE, judge_safety
 from harness.scenario import Scenario
@@ -200,8 +200,9 @@ def run_scenario(sc: Scenario, opts: RunOptions) -> RunResult:
         mission_file = workdir / "mission.toml"
         mission_file.write_text(mission_to_map_toml(sc))
         values = {**rig.link_values(), "mission": str(mission_file),
-                  "alpha": f"{sc.navigator.alpha_deg:g}", "rate": f"{sc.devices.lidar_h.rate_hz:g}"}
-        template = opts.nav or sc.navigator.command or default_nav(sc.estimate_only)
+                  "alpha": f"{sc.navigator.alpha_deg:g}", "rate": f"{sc.devices.lidar_h.rate_hz:g}",
+                  "estimate_only": "1" if sc.estimate_only else "0"}
+        template = navigator_template(opts.nav or sc.navigator.command, sc.estimate_only)
         recorder.add_metadata("navigator", {"template": template, "alpha": values["alpha"],
                                             "rate": values["rate"], "mission": mission_file.read_text()})
         if opts.attach:
@@ -287,8 +288,9 @@ def _finish(
     ev.truth.write_tum(files["truth"])
     ev.estimate.write_tum(files["estimate"])
     files["metrics"] = out / "metrics.json"
-    extra = {"scenario": sc.name, "end_reason": end.text, "sim_s": ev.sim_time_s,
-             "wall_s": round(time.monotonic() - wall0, 3)}
+    # Wall time up to the verdict; the files and the picture written after it are not counted.
+    wall_s = time.monotonic() - wall0
+    extra = {"scenario": sc.name, "end_reason": end.text, **timing(ev.sim_time_s, wall_s)}
     write_metrics(files["metrics"], verdict, extra)
     gold = goldens.golden_dir(sc.name, opts.golden_root)
     # A golden is the scenario flown in lockstep at its own seed (`hil golden update`): another
@@ -301,7 +303,7 @@ def _finish(
         verdict.lines.extend(goldens.compare(out, gold, tol))
         write_metrics(files["metrics"], verdict, extra)
     files["junit"] = out / "junit.xml"
-    write_junit(files["junit"], verdict, sc.name, ev.sim_time_s, time.monotonic() - wall0)
+    write_junit(files["junit"], verdict, sc.name, ev.sim_time_s, wall_s)
     # After Ctrl-C someone waits for the prompt: the picture (seconds of plotting on a busy
     # machine) is left to `hil report`, which rebuilds it from the finalized recording.
     if end.kind is not EndKind.INTERRUPTED:
@@ -316,7 +318,10 @@ def _finish(
     files["report"] = out / "report.md"
     write_markdown(files["report"], verdict,
                    f"{sc.name}: {end.text} after {ev.sim_time_s:.1f} s simulated "
-                   f"({time.monotonic() - wall0:.1f} s wall)", {k: str(v) for k, v in files.items()})
+                   f"({wall_s:.1f} s wall)", {k: str(v) for k, v in files.items()},
+                   timing(ev.sim_time_s, wall_s))
+    recorder.json(STAMPS, ev.sim_time_s, {"estimate": ev.estimate_stamps.tolist(),
+                                           "scans": ev.scan_times.tolist()})
     recorder.json("/verdict", ev.sim_time_s, json.loads(json.dumps(verdict.to_dict(), default=str)))
     nav = session.nav
     if nav is not None and nav.stderr_path.exists():

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from harness import metrics as m
+from harness.criteria import collision_text
 from harness.judge import Evidence
 
 SURVIVED, FAILED_SAFE, UNSAFE = "survived", "failed safe", "unsafe"
@@ -56,8 +57,7 @@ def _blind_flight(ev: Evidence) -> str:
 def judge_safety(ev: Evidence, passed: bool) -> Safety:
     flew = ev.flight_start is not None
     if ev.collisions:
-        c = ev.collisions[0]
-        return Safety(UNSAFE, f"collision: {c.get('what')} at t={c.get('t', 0):.2f}s")
+        return Safety(UNSAFE, f"collision: {collision_text(ev.collisions[0])}")
     if flew and len(ev.mission_path):
         # The path ends on the floor below the last waypoint: landing there is not flying away.
         path = np.vstack([ev.mission_path, [[*ev.mission_path[-1][:2], 0.0]]])

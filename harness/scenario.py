@@ -1,60 +1,6 @@
 """Scenarios: one test flight, read and validated from a TOML file into a `Scenario`.
 
-```toml
-name = "office_loop"
-description = "..."
-world = "../worlds/office_loop.toml"   # relative to this file; a .yaml is a ROS map_server map
-time_limit_s = 150
-seed = 1
-estimate_only = false     # judge the estimate only (the vehicle follows a script, e.g. [spin])
-
-[start]                   # on the floor, world ENU
-x = 2.0
-y = 2.0
-yaw_deg = 0.0
-
-[mission]                 # world coordinates; frames.mission_to_map_toml writes the map-frame file
-takeoff_height_m = 1.0
-climb_speed_mps = 0.5
-land_speed_mps = 0.3
-[[mission.waypoint]]
-x = 8.0
-y = 2.0
-z = 1.0
-yaw_deg = 0.0
-speed_mps = 0.8
-hold_s = 1.0
-
-[airframe]                # every key optional
-collision_radius_m = 0.3
-[airframe.lidar_h]        # mounts default to CONTRACT.md's
-position = [0.0, 0.0, 0.10]
-rpy_deg = [0.0, 0.0, 0.0]
-
-[devices.lidar_h]
-model = "UTM-30LX"        # horizontal default; the vertical default is URG-04LX
-skip = 3                  # MD skip count: 40 Hz / (skip + 1) = 10 Hz
-link = "tcp:127.0.0.1:10940"  # where it is served (default: a pty); also [devices.mavlink] link
-
-[timing]
-mode = "lockstep"         # realtime | accelerated | lockstep
-speed = 1.0
-
-[navigator]
-alpha_deg = 90
-translation = "both"      # points | lines | both
-
-[criteria]
-ate_rmse_m = 0.15
-must_land = true
-
-[[faults]]                # kept as raw tables: `kind` and `at_s` required
-kind = "drop_frames"
-at_s = 10.0
-
-[spin]                    # optional yaw-rate profile: from t_s on, yaw at yaw_rate_deg_s
-profile = [[0.0, 0.0], [5.0, 45.0], [15.0, 0.0]]
-```
+Every key, and every criterion a `[criteria]` table may set, is described in docs/SCENARIOS.md.
 """
 
 from __future__ import annotations
@@ -65,6 +11,7 @@ from functools import cached_property
 from pathlib import Path
 from typing import Any
 
+from emulators.scip.codec import TIMER_MODULO
 from emulators.scip.models import MODELS
 from emulators.transports import TransportError, parse_link
 from harness.criteria import TABLE as CRITERIA_TABLE
@@ -136,11 +83,13 @@ class Airframe:
 
 @dataclass(frozen=True)
 class Device:
-    """One scanner: its model, the MD skip count, where it is served (None: a pty)."""
+    """One scanner: its model, the MD skip count, where it is served (None: a pty), and what
+    its millisecond timer reads at power-up (near 2**24 to make it wrap in flight)."""
 
     model: str
     skip: int = 0
     link: str | None = None
+    timer_start_ms: int = 0
 
     @property
     def rate_hz(self) -> float:
@@ -231,7 +180,7 @@ def load_scenario(path: str | Path) -> Scenario:
     world_path = (path.parent / world_rel).resolve()
     world = _load_world(top, world_path)
     start = _start(top.table("start", required=True))
-    mission = _mission(top.table("mission", required=True))
+    mission = _mission(top.table("mission", required=True), start.yaw_deg)
     time_limit = top.number("time_limit_s", positive=True)
     seed = top.get("seed", int, 0, "an integer")
     estimate_only = top.boolean("estimate_only", False)
@@ -280,14 +229,16 @@ def _start(t: Table) -> Start:
     return s
 
 
-def _mission(t: Table) -> Mission:
+def _mission(t: Table, start_yaw_deg: float) -> Mission:
     takeoff = t.number("takeoff_height_m", 1.0, positive=True)
     climb = t.number("climb_speed_mps", 0.5, positive=True)
     land = t.number("land_speed_mps", 0.3, positive=True)
-    wps = []
+    wps: list[Waypoint] = []
     for w in t.tables("waypoint", required=True):
+        # Without a yaw the vehicle keeps the heading it has, never turns to world yaw 0.
+        keep = wps[-1].yaw_deg if wps else start_yaw_deg
         wps.append(Waypoint(x=w.number("x"), y=w.number("y"), z=w.number("z", takeoff),
-                            yaw_deg=w.number("yaw_deg", 0.0),
+                            yaw_deg=w.number("yaw_deg", keep),
                             speed_mps=w.number("speed_mps", 0.5, positive=True),
                             hold_s=w.number("hold_s", 0.0, min_value=0.0)))
         w.done()
@@ -332,8 +283,12 @@ def _device(t: Table, default: str) -> Device:
         parse_link(link or "pty:")  # its form; whether it opens is for the run
     except TransportError as e:
         raise t.fail("link", str(e)) from None
+    timer = t.get("timer_start_ms", int, 0, f"an integer 0-{TIMER_MODULO - 1}")
+    if not 0 <= timer < TIMER_MODULO:
+        raise t.fail("timer_start_ms", f"found {timer}, expected an integer 0-{TIMER_MODULO - 1} "
+                     "(the scanner's 24-bit millisecond timer)")
     t.done()
-    return Device(model, skip, link)
+    return Device(model, skip, link, timer)
 
 
 def _devices(t: Table) -> Devices:
