@@ -121,7 +121,7 @@ def waypoints_reached(truth: Trajectory, waypoints: np.ndarray, radius: float) -
     return n
 
 
-def landing_split(truth: Trajectory, last_z: float, margin_m: float = 0.1) -> int:
+def landing_split(truth: Trajectory, last_z: float, margin_m: float = 0.05) -> int:
     """Index of the first sample of the landing leg: after the last time the vehicle was at the
     last waypoint's height (within `margin_m`); len(truth) when it never got there."""
     at_height = np.nonzero(truth.xyz[:, 2] >= last_z - margin_m)[0]

@@ -17,6 +17,8 @@ from harness.world.collision import collision
 ROOT = Path(__file__).resolve().parents[2]
 SCENARIOS = sorted((ROOT / "fixtures" / "scenarios").glob("*.toml"))
 EXPECTED = {"office_loop", "imav2014", "corridor", "hall45", "clutter", "tables", "spin"}
+# Fixtures flown longer on purpose (judged for drift), and their flight time's limit (s).
+LONG_FLIGHTS = {"long_loop": 240.0}
 PATH_CLEARANCE_M = 0.6
 START_CLEARANCE_M = 1.0
 
@@ -62,7 +64,7 @@ def test_fixture_mission_is_modest(path: Path) -> None:
     for w in s.mission.waypoints:
         flight_s += math.dist(prev, (w.x, w.y)) / w.speed_mps
         prev = (w.x, w.y)
-    assert 15.0 <= flight_s <= 90.0
+    assert 15.0 <= flight_s <= LONG_FLIGHTS.get(s.name, 90.0)
     assert s.time_limit_s >= flight_s + 20.0
     text = mission_to_map_toml(s)
     assert text.count("[[waypoint]]") == len(s.mission.waypoints)

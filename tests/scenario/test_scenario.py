@@ -103,6 +103,10 @@ profile = [[0, 0], [5, 30], [10, -30]]
     (lambda t: t + "[devices.lidar_h]\nmodel = 'LMS100'\n", "devices.lidar_h.model",
      "UTM-30LX"),
     (lambda t: t + "[devices.lidar_h]\nskip = 12\n", "devices.lidar_h.skip", "0-9"),
+    (lambda t: t + "[devices.lidar_v]\ntimer_start_ms = 16777216\n",
+     "devices.lidar_v.timer_start_ms", "24-bit"),
+    (lambda t: t + "[devices.lidar_h]\ntimer_start_ms = 1.5\n", "devices.lidar_h.timer_start_ms",
+     "an integer"),
     (lambda t: t + "[[faults]]\nat_s = 3\n", "faults[0].kind", "missing"),
     (lambda t: t + "[[faults]]\nkind = 'stall'\n", "faults[0].at_s", "missing"),
     (lambda t: t + "[spin]\nprofile = [[0, 1], [0, 2]]\n", "spin.profile[1]", "increas"),
@@ -120,6 +124,30 @@ def test_bad_scenario_names_file_and_key(tmp_path: Path, change, key: str, words
         load_scenario(path)
     msg = str(err.value)
     assert str(path) in msg and key in msg and words in msg
+
+
+TURNING = MINIMAL.replace("[start]\nx = 2.0\ny = 2.0\n", "[start]\nx = 2.0\ny = 2.0\nyaw_deg = 30.0\n") + """
+yaw_deg = 5.0
+[[mission.waypoint]]
+x = 6.0
+y = 6.0
+yaw_deg = 90.0
+[[mission.waypoint]]
+x = 2.0
+y = 6.0
+"""
+
+
+def test_a_waypoint_without_yaw_keeps_the_heading_it_has(tmp_path: Path) -> None:
+    no_yaw = load_scenario(write(tmp_path, MINIMAL.replace("y = 2.0\n[mission]", "y = 2.0\nyaw_deg = 30.0\n[mission]")))
+    assert no_yaw.mission.waypoints[0].yaw_deg == 30.0  # the start's, not world yaw 0
+    s = load_scenario(write(tmp_path, TURNING))
+    assert [w.yaw_deg for w in s.mission.waypoints] == [5.0, 90.0, 90.0]
+
+
+def test_a_scanner_clock_can_start_near_the_wrap(tmp_path: Path) -> None:
+    s = load_scenario(write(tmp_path, MINIMAL + "[devices.lidar_h]\ntimer_start_ms = 16757216\n"))
+    assert s.devices.lidar_h.timer_start_ms == 16757216 and s.devices.lidar_v.timer_start_ms == 0
 
 
 def test_bad_world_is_reported_through_the_scenario(tmp_path: Path) -> None:
