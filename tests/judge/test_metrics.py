@@ -2,6 +2,7 @@
 
 import json
 import math
+import xml.etree.ElementTree as ET
 
 import numpy as np
 from hypothesis import given
@@ -9,7 +10,7 @@ from hypothesis import strategies as st
 
 from harness import golden, metrics
 from harness.judge import Evidence, judge
-from harness.report import table, write_junit, write_metrics
+from harness.report import table, timing, write_junit, write_markdown, write_metrics
 from harness.trajectory import Trajectory
 
 
@@ -94,12 +95,22 @@ def test_judge_passes_a_good_flight_and_names_the_failed_criterion():
 
 def test_report_files(tmp_path):
     v = judge(_evidence(1.0), CRITERIA)
-    write_junit(tmp_path / "junit.xml", v, "office_loop", 20.0)
+    write_junit(tmp_path / "junit.xml", v, "office_loop", 20.0, 4.0)
     text = (tmp_path / "junit.xml").read_text()
     assert 'failures="1"' in text and "ate_rmse_m" in text
-    write_metrics(tmp_path / "metrics.json", v, {"scenario": "x"})
+    suite = ET.parse(tmp_path / "junit.xml").getroot()
+    props = {p.get("name"): p.get("value") for p in suite.iter("property")}
+    # JUnit's time is wall seconds; the simulated span is its own property.
+    assert suite.get("time") == "4.000" and props["sim_time_s"] == "20.000"
+    assert props["wall_s"] == "4.000" and props["sim_per_wall"] == "5"
+    write_metrics(tmp_path / "metrics.json", v, {"scenario": "x", **timing(20.0, 4.0)})
     doc = json.loads((tmp_path / "metrics.json").read_text())
     assert doc["passed"] is False and doc["scenario"] == "x"
+    assert (doc["sim_s"], doc["wall_s"], doc["sim_per_wall"]) == (20.0, 4.0, 5.0)
+    write_markdown(tmp_path / "report.md", v, "t", {}, timing(20.0, 4.0))
+    assert "Simulated 20.0 s in 4.0 s of wall time (5x)" in (tmp_path / "report.md").read_text()
+    write_markdown(tmp_path / "rebuilt.md", v, "t", {}, timing(20.0, None))
+    assert "unmeasured wall time" in (tmp_path / "rebuilt.md").read_text()
 
 
 def _run_dir(tmp_path, name, offset):

@@ -168,3 +168,11 @@ def test_ros_map_world(tmp_path: Path) -> None:
     p = write(tmp_path, MINIMAL.replace("world.toml", "m.yaml"))
     s = load_scenario(p)
     assert len(s.world.walls) == 8
+
+
+def test_every_criterion_is_documented() -> None:
+    from harness.criteria import TABLE
+
+    doc = (Path(__file__).resolve().parents[2] / "docs" / "SCENARIOS.md").read_text()
+    missing = [c.name for c in TABLE if f"| `{c.name}` |" not in doc]
+    assert not missing, f"docs/SCENARIOS.md section 2 lacks {missing}"
