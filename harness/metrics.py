@@ -149,17 +149,30 @@ def waypoint_yaw_errors(truth: Trajectory, waypoints: np.ndarray, yaws: np.ndarr
     return np.array(out)
 
 
+ANSWER_LOOKBACK_S = 0.5  # an estimate may answer a scan taken up to this long before the latest
+STAMP_ZERO_N = 40  # the estimates whose offset from their scans sets the navigator clock's zero
+
+
 def stamp_errors(stamps: np.ndarray, answered: np.ndarray, scan_times: np.ndarray) -> np.ndarray:
-    """How far each estimate's own time stamp is from the acquisition time of a scan, seconds.
+    """How far each estimate's own time stamp is from the acquisition time of a scan it could
+    answer, seconds.
 
     The navigator's clock has its own zero (the scanner's timer), so stamps are first moved by
-    their median offset from the scans they answered (`answered`, simulated time); each is then
-    matched with the nearest scan taken, so an estimate answering an older scan is not an error,
-    while a stamp that jumps (a timer wrap never unwrapped) or drifts (a wall clock) is."""
+    their offset from the scans they answered (`answered`: the latest scan taken when the
+    estimate came, simulated time), the median over the first STAMP_ZERO_N estimates: a clock
+    that later jumps is then measured from where it started. Each is then matched with the nearest scan among those it
+    could answer (the latest, or one up to ANSWER_LOOKBACK_S older: a late answer is no error),
+    so a stamp that jumps (a timer wrap never unwrapped, a clock that jumped) or drifts (a wall
+    clock) is."""
     if len(stamps) == 0 or len(scan_times) == 0:
         return np.zeros(0)
-    moved = stamps - float(np.median(stamps - answered))
+    moved = stamps - float(np.median((stamps - answered)[:STAMP_ZERO_N]))
     scans = np.sort(scan_times)
-    k = np.clip(np.searchsorted(scans, moved), 1, len(scans) - 1) if len(scans) > 1 else np.zeros(len(moved), int)
-    near = np.minimum(np.abs(moved - scans[k]), np.abs(moved - scans[np.maximum(k - 1, 0)]))
+    hi = np.clip(np.searchsorted(scans, answered + 1e-9, side="right") - 1, 0, len(scans) - 1)
+    lo = np.minimum(np.searchsorted(scans, answered - ANSWER_LOOKBACK_S, side="left"), hi)
+    k = np.searchsorted(scans, moved)
+    near = np.full(len(moved), np.inf)
+    for cand in (k - 1, k):
+        c = np.clip(cand, lo, hi)
+        near = np.minimum(near, np.abs(moved - scans[c]))
     return near

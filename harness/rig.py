@@ -37,7 +37,8 @@ from harness.world.collision import collision
 TRUTH_RATE_HZ = 50.0
 # Landing on the floor faster than this is a crash, slower is a landing.
 CRASH_SINK_MPS = 1.5
-# After the first contact the flight runs on this long, to measure how deep the vehicle goes.
+# After the first contact the plant alone runs on this long (motors cut, as after a crash) to
+# measure how deep the vehicle's momentum carries it into what it hit.
 CRASH_SETTLE_S = 0.3
 # The reconstructed map keeps every n-th scan and every m-th beam (the picture, not the score).
 MAP_SCAN_EVERY, MAP_BEAM_EVERY = 8, 3
@@ -191,15 +192,23 @@ class Rig:
                           "speed_mps": float(np.linalg.norm(st.vel))}
             self.rec.json(EVENTS, t, {"event": "crash", **self.crash})
 
-    def _crash_depth(self, now: float, pos: np.ndarray) -> None:
-        """While the flight runs on after a crash: the deepest penetration into anything."""
+    def _crash_depth(self) -> None:
+        """After the run: the deepest penetration in the CRASH_SETTLE_S after first contact, the
+        plant stepped on alone from where the flight ended (the crash cut the motors)."""
+        if self.crash is None or "deepest" in self.crash:
+            return
         a = self.sc.airframe
-        hit = collision(self.sc.world, pos, a.collision_radius_m, a.collision_height_m)
-        deepest = self.crash.get("deepest") if self.crash else None
-        if self.crash is not None and hit is not None and (
-                deepest is None or hit.penetration_m > deepest["penetration_m"]):
-            self.crash["deepest"] = {"what": f"{hit.kind} {hit.id!r}", "t": now,
-                                     "penetration_m": float(hit.penetration_m)}
+        v = self.vehicle
+        deepest = None
+        for _ in range(max(1, round(CRASH_SETTLE_S / v.p.dt))):
+            v.step()
+            hit = collision(self.sc.world, v.state.pos.copy(), a.collision_radius_m,
+                            a.collision_height_m)
+            if hit is not None and (deepest is None or hit.penetration_m > deepest["penetration_m"]):
+                deepest = {"what": f"{hit.kind} {hit.id!r}", "t": float(v.state.t),
+                           "penetration_m": float(hit.penetration_m)}
+        if deepest is not None:
+            self.crash["deepest"] = deepest
 
     def _on_nav_message(self, msg: mavlink.MAVLink_message, now: float) -> None:
         kind = msg.get_type()
@@ -287,8 +296,6 @@ class Rig:
     def _sample(self, now: float) -> None:
         p = self.vehicle.pose()
         self._truth_at(now, p)
-        if self.crash is not None:
-            self._crash_depth(now, p[:3])
         if self.flight_start is None and p[2] - self.sc.world.floor_m > 0.3:
             self.flight_start = now
         self.rec.pose(TRUTH, now, "world", tuple(p[:3]), tuple(p[3:]))
@@ -324,7 +331,7 @@ class Rig:
                 else self.mavlink_path}
 
     def ended(self, now: float) -> End | None:
-        if self.crash is not None and now >= self.crash["t"] + CRASH_SETTLE_S:
+        if self.crash is not None:
             return End.crash(self.crash["what"], self.crash["t"])
         if now >= self.sc.time_limit_s:
             return End.time_limit(self.sc.time_limit_s)
@@ -364,7 +371,7 @@ class Rig:
 
     def evidence(self) -> Evidence:
         dropped = {"lidar_h": self.lidar_h.port.dropped_bytes, "lidar_v": self.lidar_v.port.dropped_bytes}
-        return Evidence(
+        ev = Evidence(
             truth=Trajectory.from_rows(sorted(dict((r[0], r) for r in self.truth_rows).values())),
             estimate=Trajectory.from_rows(self.est_rows),
             mission_path=mission_path_map(self.sc),
@@ -386,6 +393,9 @@ class Rig:
             sim_time_s=self.clock.now,
             estimate_only=self.estimate_only,
         )
+        # Last: the plant steps on from here, and the crash record (in `ev`) gets its depth.
+        self._crash_depth()
+        return ev
 
     def close(self) -> None:
         if self._closed:

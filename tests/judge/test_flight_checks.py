@@ -108,6 +108,13 @@ def test_an_estimate_answering_an_older_scan_is_matched_with_that_scan():
     assert np.max(metrics.stamp_errors(stamps, answered, scans)) < 1e-9
 
 
+def test_a_clock_that_jumps_by_whole_scans_is_found():
+    scans = _scans()
+    stamps = scans.copy()
+    stamps[200:] += 3.0  # as many scans later: no other scan's time may excuse it
+    assert abs(np.max(metrics.stamp_errors(stamps, scans, scans)) - 3.0) < 1e-6
+
+
 def test_stamps_from_a_drifting_clock_are_found():
     scans = _scans()
     stamps = scans * 1.002  # 2 ms per second
