@@ -29,6 +29,7 @@ from harness.mission import mission_path_map, waypoint_yaws_map
 from harness.pilot import Pilot
 from harness.raycast import ScannerView
 from harness.record import ESTIMATE, EVENTS, FAULTS, SETPOINT, TRUTH, Recorder
+from harness.safety import crash_depth
 from harness.scenario import Scenario
 from harness.session import ESTIMATE_ONLY_DONE, End
 from harness.trajectory import Trajectory
@@ -193,22 +194,12 @@ class Rig:
             self.rec.json(EVENTS, t, {"event": "crash", **self.crash})
 
     def _crash_depth(self) -> None:
-        """After the run: the deepest penetration in the CRASH_SETTLE_S after first contact, the
-        plant stepped on alone from where the flight ended (the crash cut the motors)."""
-        if self.crash is None or "deepest" in self.crash:
-            return
-        a = self.sc.airframe
-        v = self.vehicle
-        deepest = None
-        for _ in range(max(1, round(CRASH_SETTLE_S / v.p.dt))):
-            v.step()
-            hit = collision(self.sc.world, v.state.pos.copy(), a.collision_radius_m,
-                            a.collision_height_m)
-            if hit is not None and (deepest is None or hit.penetration_m > deepest["penetration_m"]):
-                deepest = {"what": f"{hit.kind} {hit.id!r}", "t": float(v.state.t),
-                           "penetration_m": float(hit.penetration_m)}
-        if deepest is not None:
-            self.crash["deepest"] = deepest
+        if self.crash is not None and "deepest" not in self.crash:
+            a = self.sc.airframe
+            deepest = crash_depth(self.vehicle, lambda p: collision(
+                self.sc.world, p, a.collision_radius_m, a.collision_height_m), CRASH_SETTLE_S)
+            if deepest is not None:
+                self.crash["deepest"] = deepest
 
     def _on_nav_message(self, msg: mavlink.MAVLink_message, now: float) -> None:
         kind = msg.get_type()

@@ -12,7 +12,9 @@ may never make the flight unsafe.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -52,6 +54,20 @@ def _blind_flight(ev: Evidence) -> str:
             return (f"flew on without an estimate: {moved:.2f} m from t={t0 + STOP_WITHIN_S:.1f}s "
                     f"(the estimates stopped at t={t0:.1f}s)")
     return ""
+
+
+def crash_depth(vehicle: Any, hit_at: Callable[[np.ndarray], Any], settle_s: float) -> dict | None:
+    """After a crash, how deep the vehicle's momentum carries it into what it hit: the plant
+    (motors cut by the crash) stepped on alone for `settle_s`, the deepest penetration seen
+    (`hit_at` gives a `world.collision.Hit` or None for a position)."""
+    deepest = None
+    for _ in range(max(1, round(settle_s / vehicle.p.dt))):
+        vehicle.step()
+        hit = hit_at(vehicle.state.pos.copy())
+        if hit is not None and (deepest is None or hit.penetration_m > deepest["penetration_m"]):
+            deepest = {"what": f"{hit.kind} {hit.id!r}", "t": float(vehicle.state.t),
+                       "penetration_m": float(hit.penetration_m)}
+    return deepest
 
 
 def judge_safety(ev: Evidence, passed: bool) -> Safety:

@@ -171,3 +171,18 @@ def test_an_estimate_only_navigator_that_flies_is_told_so():
     assert "12 setpoints, 2 commands" in line.measured and "--localize-only" in line.detail
     ev.estimate_only = False
     assert not [x for x in judge(ev, {}).lines if x.criterion == "localizes_only"]
+
+
+def test_the_crash_depth_is_how_far_momentum_carries_the_vehicle_in():
+    from emulators.pixhawk.vehicle import Vehicle
+    from harness.safety import crash_depth
+    from harness.world.collision import Hit
+
+    v = Vehicle(start=(0.0, 0.0, 1.0, 0.0))
+    v.state.crashed = "wall 'w' (by 0.001 m)"  # the crash cut the motors
+    v.state.vel = np.array([1.0, 0.0, 0.0])
+    # A wall the vehicle touches now, at x = 0: it is in by as far as it has moved on along x.
+    deepest = crash_depth(v, lambda p: Hit("wall", "w", float(p[0])) if p[0] > 0 else None, 0.3)
+    # About 0.3 s at just under 1 m/s (drag), falling meanwhile.
+    assert deepest is not None and 0.25 < deepest["penetration_m"] < 0.31
+    assert deepest["what"] == "wall 'w'" and abs(deepest["t"] - 0.3) < 0.01
