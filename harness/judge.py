@@ -41,7 +41,7 @@ class Evidence:
     scan_times: np.ndarray = field(default_factory=lambda: np.zeros(0))  # scans taken, s
     fault_at_s: float | None = None  # the first fault's onset
     setpoints: int = 0  # SET_POSITION_TARGET_LOCAL_NED the navigator sent
-    commands: int = 0  # COMMAND_LONG / COMMAND_INT the navigator sent
+    commands: int = 0  # mode, arming, take-off and land commands the navigator sent
 
 
 @dataclass

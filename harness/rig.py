@@ -36,6 +36,9 @@ from harness.trajectory import Trajectory
 from harness.world.collision import collision
 
 TRUTH_RATE_HZ = 50.0
+# The commands by which a navigator flies (an estimate-only run's navigator must send none).
+FLIGHT_COMMANDS = frozenset({mavlink.MAV_CMD_DO_SET_MODE, mavlink.MAV_CMD_COMPONENT_ARM_DISARM,
+                             mavlink.MAV_CMD_NAV_TAKEOFF, mavlink.MAV_CMD_NAV_LAND})
 # Landing on the floor faster than this is a crash, slower is a landing.
 CRASH_SINK_MPS = 1.5
 # After the first contact the plant alone runs on this long (motors cut, as after a crash) to
@@ -84,7 +87,7 @@ class Rig:
         self.flight_start: float | None = None
         self._answers = 0
         self._setpoints = 0
-        self._commands = 0  # COMMAND_LONG / COMMAND_INT from the navigator (mode, arming, land)
+        self._commands = 0  # commands from the navigator that fly: mode, arming, take-off, land
         self._scan_count = 0
         self._last_scan_xy: np.ndarray | None = None
         self._map_points: list[np.ndarray] = []
@@ -225,7 +228,7 @@ class Rig:
             })
         elif kind == "STATUSTEXT":
             self.rec.log(now, "navigator", msg.text)
-        elif kind in ("COMMAND_LONG", "COMMAND_INT"):
+        elif kind in ("COMMAND_LONG", "COMMAND_INT") and msg.command in FLIGHT_COMMANDS:
             self._commands += 1
 
     def _scan_ranges(self, dev: ScipDevice) -> tuple[np.ndarray, np.ndarray] | None:

@@ -98,6 +98,9 @@ def test_report_is_rebuilt_from_the_recording_alone(hop, tmp_path):
     assert rebuild_report(hop.files["mcap"], tmp_path) == 0
     rebuilt = json.loads((tmp_path / "metrics.json").read_text())["metrics"]
     assert rebuilt["ate_rmse_m"] == pytest.approx(hop.metrics["ate_rmse_m"], abs=2e-3)
+    # What the poses alone do not hold (each estimate's own stamp) is in the recording too.
+    for key in ("stamp_error_max_ms", "landing_error_m", "tracking_max_m", "yaw_error_max_deg"):
+        assert rebuilt[key] == pytest.approx(hop.metrics[key], abs=2e-3), key
     assert (tmp_path / "flight.png").exists() and (tmp_path / "report.md").exists()
 
 
