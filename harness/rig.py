@@ -196,14 +196,6 @@ class Rig:
                           "speed_mps": float(np.linalg.norm(st.vel))}
             self.rec.json(EVENTS, t, {"event": "crash", **self.crash})
 
-    def _crash_depth(self) -> None:
-        if self.crash is not None and "deepest" not in self.crash:
-            a = self.sc.airframe
-            deepest = crash_depth(self.vehicle, lambda p: collision(
-                self.sc.world, p, a.collision_radius_m, a.collision_height_m), CRASH_SETTLE_S)
-            if deepest is not None:
-                self.crash["deepest"] = deepest
-
     def _on_nav_message(self, msg: mavlink.MAVLink_message, now: float) -> None:
         kind = msg.get_type()
         if kind == "VISION_POSITION_ESTIMATE":
@@ -387,8 +379,10 @@ class Rig:
             sim_time_s=self.clock.now,
             estimate_only=self.estimate_only,
         )
-        # Last: the plant steps on from here, and the crash record (in `ev`) gets its depth.
-        self._crash_depth()
+        if self.crash is not None:  # last: the plant steps on from here to measure the depth
+            a = self.sc.airframe
+            self.crash["deepest"] = crash_depth(self.vehicle, lambda p: collision(
+                self.sc.world, p, a.collision_radius_m, a.collision_height_m), CRASH_SETTLE_S)
         return ev
 
     def close(self) -> None:
