@@ -1,0 +1,1 @@
+"""Generated buildings and missions (hypothesis), flown in lockstep, failures shrunk and kept."""
