@@ -7,7 +7,7 @@ STAMP := $(VENV)/.installed
 CARGO ?= cargo
 NAV_BIN := nav/target/release/orthonav
 
-.PHONY: all venv nav test test-py test-nav test-load lint demo bench mutants fuzz-parsers soak clean
+.PHONY: all venv nav test test-py test-nav test-load lint demo bench mutants fuzz fuzz-parsers soak clean
 
 all: test
 
@@ -67,6 +67,13 @@ mutants: venv nav
 # A hundred lockstep flights ending every way a run can end; nothing may build up.
 soak: venv nav
 	$(PY) tools/soak.py --runs 100
+
+# Generated buildings and missions flown in lockstep on every core; the first failure shrunk to a
+# scenario file in runs/fuzz/failures, failures kept in runs/fuzz/examples (docs/FUZZ.md).
+FUZZ_BUDGET ?= 200
+FUZZ_SEED ?= 0
+fuzz: venv nav
+	$(VENV)/bin/hil fuzz --budget $(FUZZ_BUDGET) --seed $(FUZZ_SEED) --out runs/fuzz
 
 # Every parser of the navigator (SCIP replies and streams, MAVLink input, mission and config
 # files) fed 10^7 mutated inputs from the corpus in nav/fuzz/corpus; a panic fails the job.

@@ -25,7 +25,16 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     f.add_argument("--no-faults", action="store_true", help="draw no fault into the flights")
     f.add_argument("--keep-runs", action="store_true",
                    help="keep the recordings of flights that did not fail (default: only the failures')")
+    f.add_argument("--quiet", action="store_true", help="no line per flight as it lands")
     f.set_defaults(fn=main)
+
+
+def _progress(f: object) -> None:
+    import sys
+
+    fl = f.flight  # type: ignore[attr-defined]
+    print(f"fuzz: {f.name} ({f.origin}): {'FAIL' if f.failed else 'ok'} {fl.safety} "  # type: ignore[attr-defined]
+          f"in {fl.wall_s:.1f} s wall", file=sys.stderr, flush=True)
 
 
 def main(args: argparse.Namespace) -> int:
@@ -42,7 +51,7 @@ def main(args: argparse.Namespace) -> int:
     t0 = time.monotonic()
     run = FuzzRun(out=out, seed=args.seed, budget=args.budget, workers=jobs, nav=args.nav,
                   shrink_flights=args.shrink_flights, faults=not args.no_faults,
-                  keep_runs=args.keep_runs)
+                  keep_runs=args.keep_runs, on_flight=None if args.quiet else _progress)
     res = run.run()
     rows = []
     for f in res.flown:
