@@ -8,9 +8,13 @@ from __future__ import annotations
 import argparse
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from harness.commands.run import NAV_HELP
 from harness.errors import EXIT_FAIL, EXIT_PASS, UsageError
+
+if TYPE_CHECKING:
+    from harness.fuzz.search import Flown
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -29,12 +33,11 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     f.set_defaults(fn=main)
 
 
-def _progress(f: object) -> None:
+def _progress(f: Flown) -> None:
     import sys
 
-    fl = f.flight  # type: ignore[attr-defined]
-    print(f"fuzz: {f.name} ({f.origin}): {'FAIL' if f.failed else 'ok'} {fl.safety} "  # type: ignore[attr-defined]
-          f"in {fl.wall_s:.1f} s wall", file=sys.stderr, flush=True)
+    print(f"fuzz: {f.name} ({f.origin}): {'FAIL' if f.failed else 'ok'} {f.flight.safety} "
+          f"in {f.flight.wall_s:.1f} s wall", file=sys.stderr, flush=True)
 
 
 def main(args: argparse.Namespace) -> int:

@@ -16,6 +16,7 @@ Lengths are whole centimetres until `Building.world` turns them into metres.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 from harness.world.model import Box, Material, Pillar, Wall, World
@@ -99,12 +100,12 @@ class Room:
         return poly
 
 
-def clip(poly: list[Point], f: object) -> list[Point]:
+def clip(poly: list[Point], f: Callable[[Point], float]) -> list[Point]:
     """The convex polygon `poly` cut to where the affine function `f` is >= 0."""
     out: list[Point] = []
     for i, p in enumerate(poly):
         q = poly[(i + 1) % len(poly)]
-        fp, fq = f(p), f(q)  # type: ignore[operator]
+        fp, fq = f(p), f(q)
         if fp >= 0:
             out.append(p)
         if (fp >= 0) != (fq >= 0):
@@ -138,9 +139,9 @@ def fan_point(poly: list[Point], sample: tuple[int, int, int]) -> Point:
     return (c[0] + a * (p[0] - c[0]) + b * (q[0] - c[0]), c[1] + a * (p[1] - c[1]) + b * (q[1] - c[1]))
 
 
-def nearest_cm(poly: list[Point], p: Point) -> Point:
-    """`p` rounded to whole cm (the polygon is drawn 1 cm inside the bound, so it stays in)."""
-    del poly
+def nearest_cm(p: Point) -> Point:
+    """`p` rounded to whole cm (points are drawn in a region 1 cm inside the bound, so the
+    rounded point stays inside the bound)."""
     return (float(round(p[0])), float(round(p[1])))
 
 
@@ -323,14 +324,14 @@ def layout(specs: list[RoomSpec], doors: list[DoorSpec], chamfers: dict[str, int
         extra = min(80, room_for) * doors[i].extra // 100
         door_out[i] = (x, dy, 2 * c + extra, top)
     inner = [r.inner(c + 1) for r in rooms]
-    start_pt = nearest_cm(inner[0], fan_point(inner[0], start))
+    start_pt = nearest_cm(fan_point(inner[0], start))
     pts: list[tuple[Point, bool]] = []  # (point, may be left out)
     for i, r in enumerate(rooms):
-        pts += [(nearest_cm(inner[i], fan_point(inner[i], smp)), True) for smp in r.spec.interior]
+        pts += [(nearest_cm(fan_point(inner[i], smp)), True) for smp in r.spec.interior]
         if i < len(rooms) - 1:
             x, dy, _w, _t = door_out[i]
             pts += [((x - c, dy), False), ((x + c, dy), False)]
-    pts.append((nearest_cm(inner[-1], fan_point(inner[-1], landing)), False))
+    pts.append((nearest_cm(fan_point(inner[-1], landing)), False))
     return Building(tuple(rooms), tuple(door_out), c, ceiling, start_pt, tuple(_thin(start_pt, pts)))
 
 
