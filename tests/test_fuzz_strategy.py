@@ -9,6 +9,7 @@ import math
 import tempfile
 from pathlib import Path
 
+import pytest
 from hypothesis import HealthCheck, Phase, given, settings
 from hypothesis import seed as hyp_seed
 
@@ -112,3 +113,15 @@ def test_a_seed_draws_the_same_flights_and_names_them_by_content():
     first = names(11)
     assert first == names(11) and len(set(first)) == len(first)
     assert first != names(12)
+
+
+KEPT = sorted((Path(__file__).parent.parent / "fixtures" / "scenarios" / "fuzz").glob("*.toml"))
+KEPT = [p for p in KEPT if not p.name.endswith(".world.toml")]
+
+
+@pytest.mark.parametrize("path", KEPT, ids=[p.stem for p in KEPT])
+def test_a_kept_failure_reads_keeps_its_clearance_and_says_what_fails(path):
+    sc = load_scenario(path)
+    assert nearest(sc).distance_m >= 0.6 - 1e-9
+    head = [line for line in path.read_text().splitlines() if line.startswith("#")]
+    assert any(line.startswith("# Fails:") for line in head), "the header says what fails and why"
