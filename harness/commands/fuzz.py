@@ -18,7 +18,8 @@ if TYPE_CHECKING:
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
-    f = sub.add_parser("fuzz", help="fly generated buildings; shrink a failure to a scenario file")
+    f = sub.add_parser("fuzz", help="fly generated buildings; shrink a failure to a scenario file",
+                       description=__doc__)
     f.add_argument("--budget", type=int, default=20, help="generated flights to fly (default 20)")
     f.add_argument("--seed", type=int, default=0, help="the generator's seed (default 0)")
     f.add_argument("-j", "--jobs", type=int, default=None, help="flights at once (default: the machine's cores)")
