@@ -10,7 +10,17 @@ import argparse
 import sys
 
 from harness import interrupt
-from harness.commands import devices, fuzz, golden, preflight, replay, replay_log, report, run, sweep
+from harness.commands import (
+    devices,
+    fuzz,
+    golden,
+    preflight,
+    replay,
+    replay_log,
+    report,
+    run,
+    sweep,
+)
 from harness.errors import EXIT_FAIL, EXIT_INTERRUPTED, EXIT_USAGE, UsageError
 
 # In the order `hil --help` lists them.
