@@ -68,7 +68,8 @@ def main(args: argparse.Namespace) -> int:
     print_table(("flight", "origin", "rooms", "alpha", "Hz", "wps", "path_m", "fault", "result",
                  "safety", "failed criteria", "wall_s"), rows)
     print()
-    failures = [f for f in res.flown if f.failed and f.origin != "shrinking"]
+    # A draw hypothesis made twice is one flight: counted once.
+    failures = list({f.name: f for f in res.flown if f.failed and f.origin != "shrinking"}.values())
     for f in res.still_failing:
         print(f"still failing from the database: {f.name}: {describe(f)}")
     if res.shrunk is not None and res.shrunk_from is not None:
@@ -79,8 +80,9 @@ def main(args: argparse.Namespace) -> int:
     for p in res.written:
         print(f"  written: {p}  (replay: hil run {p})")
     unsafe = sum(f.flight.safety == "unsafe" for f in failures)
-    generated = sum(f.origin == "generated" for f in res.flown)
-    replayed = sum(f.origin == "replayed" for f in res.flown)
+    distinct = {f.name: f for f in res.flown}.values()
+    generated = sum(f.origin == "generated" for f in distinct)
+    replayed = sum(f.origin == "replayed" for f in distinct)
     print(f"fuzz: {generated} generated and {replayed} replayed flight(s), {len(failures)} failed "
           f"({unsafe} unsafe), seed {args.seed}, in {time.monotonic() - t0:.1f} s wall on {jobs} worker(s); "
           f"example database {run.database_dir}")
