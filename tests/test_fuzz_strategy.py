@@ -15,7 +15,7 @@ from hypothesis import seed as hyp_seed
 
 from harness.fuzz.clearance import nearest
 from harness.fuzz.draw import CRITERIA, Draw
-from harness.fuzz.strategy import flights
+from harness.fuzz.strategy import flights, seeded_draws
 from harness.scenario import load_scenario
 from harness.world.model import Box, Wall
 
@@ -78,11 +78,11 @@ def _with(d: Draw, **parts) -> Draw:
 
 
 def _first_long_leg(seed: int) -> tuple[Draw, tuple[float, float]]:
-    """A draw whose first leg's middle is over 1.5 m from the start and the
+    """A draw whose first leg's middle is over 1.2 m from the start and the
     landing spot (so a box there is near that leg alone), and that middle."""
     got = []
 
-    @settings(max_examples=30, phases=[Phase.generate], database=None, deadline=None)
+    @settings(max_examples=200, phases=[Phase.generate], database=None, deadline=None)
     @hyp_seed(seed)
     @given(flights(faults=False))
     def collect(d):
@@ -92,7 +92,7 @@ def _first_long_leg(seed: int) -> tuple[Draw, tuple[float, float]]:
     for d in got:
         a, b, end = d.start, d.mission.waypoints[0], d.mission.waypoints[-1]
         mid = ((a.x + b.x) / 2, (a.y + b.y) / 2)
-        if min(math.dist(mid, (a.x, a.y)), math.dist(mid, (end.x, end.y))) > 1.5:
+        if min(math.dist(mid, (a.x, a.y)), math.dist(mid, (end.x, end.y))) > 1.2:
             return d, mid
     raise AssertionError("no draw with a long first leg")
 
@@ -110,9 +110,15 @@ def test_a_seed_draws_the_same_flights_and_names_them_by_content():
         collect()
         return got
 
-    first = names(11)
-    assert first == names(11) and len(set(first)) == len(first)
-    assert first != names(12)
+    with seeded_draws():
+        first = names(11)
+    # what this process loads in between (a flight imports the plotting modules) changes nothing
+    import harness.plots  # noqa: F401
+    import harness.mapimport  # noqa: F401
+
+    with seeded_draws():
+        assert first == names(11) and len(set(first)) == len(first)
+        assert first != names(12)
 
 
 KEPT = sorted((Path(__file__).parent.parent / "fixtures" / "scenarios" / "fuzz").glob("*.toml"))

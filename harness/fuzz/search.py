@@ -33,7 +33,7 @@ from hypothesis.database import DirectoryBasedExampleDatabase, ExampleDatabase, 
 from hypothesis.errors import HypothesisException
 
 from harness.fuzz.draw import CLEARANCE_M, Draw
-from harness.fuzz.strategy import flights
+from harness.fuzz.strategy import flights, seeded_draws
 from harness.pool import Flight, fly_all, summarize
 from harness.run import RunOptions, run_scenario
 from harness.safety import UNSAFE
@@ -107,11 +107,15 @@ class FuzzRun:
         def fuzz_flight(d: Draw) -> None:
             body(d)
 
+        def in_seeded_draws() -> None:
+            with seeded_draws():
+                fuzz_flight()
+
         # One key for every pass and every run with the same strategy, so a failure stored by
         # one is replayed by the next (the key of `find` is set the same way).
         key = f"hil-fuzz/clearance={self.clearance_m:g}/faults={self.faults}".encode()
         fuzz_flight._hypothesis_internal_database_key = key  # type: ignore[attr-defined]
-        return fuzz_flight
+        return in_seeded_draws
 
     def _draws(self, db: ExampleDatabase | None, phases: tuple[Phase, ...], examples: int) -> list[Draw]:
         got: list[Draw] = []

@@ -8,16 +8,38 @@ fault or the smallest one, seed 0.
 
 from __future__ import annotations
 
+import contextlib
 import math
+from collections.abc import Iterator
 from typing import Any
 
 from hypothesis import strategies as st
+from hypothesis.internal.conjecture import providers
 
 from harness.fuzz.draw import CLEARANCE_M, CRUISE_TOP_CM, Draw
 from harness.fuzz.rooms import DoorSpec, Item, RoomSpec, Table, layout
 from harness.scenario import Mission, Start, Waypoint
 
 ALPHAS = (90, 45)
+
+
+@contextlib.contextmanager
+def seeded_draws() -> Iterator[None]:
+    """While it holds, a seed draws the same flights whatever modules this process has loaded.
+
+    Hypothesis mixes into its draws constants it reads from every local module loaded
+    (`providers._get_local_constants`), so a flight run in this process (which imports the
+    plotting modules), or a test file imported before, would change what a seed draws, and a
+    second pass over the seed would no longer meet the flights the batch flew. Here it is given
+    none (an internal of hypothesis: tests/test_fuzz_strategy.py checks the effect)."""
+    saved = providers._get_local_constants
+    providers._get_local_constants = providers.Constants  # type: ignore[assignment]
+    providers.CONSTANTS_CACHE.cache.clear()
+    try:
+        yield
+    finally:
+        providers._get_local_constants = saved
+        providers.CONSTANTS_CACHE.cache.clear()
 FINISHES = ("plain", "dark", "window", "glass")
 # (kind, the key that is its size, smallest, largest, scale, fixed keys): a size is drawn as a
 # whole number between smallest and largest and divided by scale.
