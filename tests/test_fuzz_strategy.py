@@ -113,8 +113,8 @@ def test_a_seed_draws_the_same_flights_and_names_them_by_content():
     with seeded_draws():
         first = names(11)
     # what this process loads in between (a flight imports the plotting modules) changes nothing
-    import harness.plots  # noqa: F401
     import harness.mapimport  # noqa: F401
+    import harness.plots  # noqa: F401
 
     with seeded_draws():
         assert first == names(11) and len(set(first)) == len(first)
