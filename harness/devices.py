@@ -9,10 +9,13 @@ there too.
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
+
+import numpy as np
 
 from emulators.loop import EventLoop, SimClock
 from emulators.pixhawk.stub import PixhawkStub
@@ -39,6 +42,7 @@ class ScannerSpec:
     source: RangeSource
     on_scan_written: ScanHook | None = None
     seed: int = 0
+    timer_start_ms: int = 0  # its millisecond timer at power-up (scenario [devices.*])
 
 
 def scanner_pair(loop: EventLoop, clock: SimClock, link_dir: Path, h: ScannerSpec, v: ScannerSpec,
@@ -53,7 +57,8 @@ def scanner_pair(loop: EventLoop, clock: SimClock, link_dir: Path, h: ScannerSpe
         on_pty = where is None or where.kind == "pty"
         path = Path(where.target) if where is not None and on_pty and where.target else link_dir / LINK_FILES[name]
         devs[name] = ScipDevice(spec.model, clock, link=path if on_pty else None, source=spec.source,
-                                seed=spec.seed, on_scan_written=spec.on_scan_written, instant=instant)
+                                seed=spec.seed, on_scan_written=spec.on_scan_written, instant=instant,
+                                time_offset_ms=spec.timer_start_ms)
         if not on_pty:
             attach(devs[name], str(link))
     loop.add(devs["lidar_v"])
@@ -170,3 +175,17 @@ class GapHolds:
         except Unobservable as e:
             self.off = str(e)
             return True
+
+
+def scan_ranges(dev: ScipDevice) -> tuple[np.ndarray, np.ndarray] | None:
+    """Ranges in metres (inf for error codes) and angles of the revolution just sent."""
+    last = dev.sampler.last
+    if last is None:
+        return None
+    dist = last[0].astype(float)
+    m = dev.model
+    steps = np.arange(len(dist))
+    keep = (steps >= m.amin) & (steps <= m.amax)
+    r = np.where(dist[keep] >= m.dmin, dist[keep] / 1000.0, np.inf)
+    ang = (steps[keep] - m.afrt) * (2 * math.pi / m.ares)
+    return r, ang

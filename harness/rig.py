@@ -20,24 +20,31 @@ from emulators.pixhawk.stub import PixhawkStub
 from emulators.pixhawk.vehicle import AirframeParams, Vehicle
 from emulators.pty import OutputBatch, PtyPort
 from emulators.scip.device import ScipDevice
-from harness.devices import DeviceGate, GapHolds, ScannerSpec, scanner_pair
+from harness.devices import DeviceGate, GapHolds, ScannerSpec, scan_ranges, scanner_pair
 from harness.faults import FaultSchedule, FaultTargets, ScannerTarget
 from harness.frames import vpe_to_map
 from harness.impair import ImpairedView
 from harness.judge import Evidence
-from harness.mission import mission_path_map
+from harness.mission import mission_path_map, waypoint_yaws_map
 from harness.pilot import Pilot
 from harness.quiescence import NavigatorTree
 from harness.raycast import ScannerView
 from harness.record import ESTIMATE, EVENTS, FAULTS, SETPOINT, TRUTH, Recorder
+from harness.safety import crash_depth
 from harness.scenario import Scenario
 from harness.session import ESTIMATE_ONLY_DONE, End
 from harness.trajectory import Trajectory
 from harness.world.collision import collision
 
 TRUTH_RATE_HZ = 50.0
+# The commands by which a navigator flies (an estimate-only run's navigator must send none).
+FLIGHT_COMMANDS = frozenset({mavlink.MAV_CMD_DO_SET_MODE, mavlink.MAV_CMD_COMPONENT_ARM_DISARM,
+                             mavlink.MAV_CMD_NAV_TAKEOFF, mavlink.MAV_CMD_NAV_LAND})
 # Landing on the floor faster than this is a crash, slower is a landing.
 CRASH_SINK_MPS = 1.5
+# After the first contact the plant alone runs on this long (motors cut, as after a crash) to
+# measure how deep the vehicle's momentum carries it into what it hit.
+CRASH_SETTLE_S = 0.3
 # The reconstructed map keeps every n-th scan and every m-th beam (the picture, not the score).
 MAP_SCAN_EVERY, MAP_BEAM_EVERY = 8, 3
 
@@ -76,10 +83,13 @@ class Rig:
         self.crash: dict | None = None
         self.truth_rows: list[tuple[float, float, float, float, float]] = []
         self.est_rows: list[tuple[float, float, float, float, float]] = []
+        self.est_stamps: list[float] = []  # each estimate's own time (its `usec`), seconds
+        self.scan_times: list[float] = []  # when each horizontal scan was taken (simulated)
         self.flight_start: float | None = None
         self._answers = 0
         self._setpoints = 0
         self._scans_owed = 0  # intact horizontal scans written: each owes one estimate
+        self._commands = 0  # commands from the navigator that fly: mode, arming, take-off, land
         self._scan_count = 0
         self._last_scan_xy: np.ndarray | None = None
         self._map_points: list[np.ndarray] = []
@@ -130,8 +140,10 @@ class Rig:
                                    np.random.default_rng(_seed(seed, "view_v")))
         self.lidar_h, self.lidar_v = scanner_pair(
             self.loop, self.clock, link_dir,
-            ScannerSpec(sc.devices.lidar_h.model, self.view_h, self._on_scan_h, _seed(seed, "lidar_h")),
-            ScannerSpec(sc.devices.lidar_v.model, self.view_v, self._on_scan_v, _seed(seed, "lidar_v")),
+            ScannerSpec(sc.devices.lidar_h.model, self.view_h, self._on_scan_h, _seed(seed, "lidar_h"),
+                        sc.devices.lidar_h.timer_start_ms),
+            ScannerSpec(sc.devices.lidar_v.model, self.view_v, self._on_scan_v, _seed(seed, "lidar_v"),
+                        sc.devices.lidar_v.timer_start_ms),
             instant=self.lockstep, links=links)
         self.lidar_h.port.tap = lambda d, b, t: self.rec.raw("lidar_h", d, t, b)
         self.lidar_v.port.tap = lambda d, b, t: self.rec.raw("lidar_v", d, t, b)
@@ -185,8 +197,10 @@ class Rig:
 
     def _on_crash(self, what: str, t: float) -> None:
         if self.crash is None:
-            p = self.vehicle.state.pos
-            self.crash = {"t": t, "what": what, "x": float(p[0]), "y": float(p[1]), "z": float(p[2])}
+            st = self.vehicle.state
+            p = st.pos
+            self.crash = {"t": t, "what": what, "x": float(p[0]), "y": float(p[1]), "z": float(p[2]),
+                          "speed_mps": float(np.linalg.norm(st.vel))}
             self.rec.json(EVENTS, t, {"event": "crash", **self.crash})
 
     def _on_nav_message(self, msg: mavlink.MAVLink_message, now: float) -> None:
@@ -197,6 +211,7 @@ class Rig:
             # answers no scan (dead reckoning while the scanner is silent) with its arrival.
             owed = self._answers < self._scans_owed and self._scan_time is not None
             self.est_rows.append((self._scan_time if owed else now, x, y, z, yaw))
+            self.est_stamps.append(msg.usec / 1e6)
             self._answers += 1
             w = self.frame.map_to_world(np.array([x, y, z]))
             self.rec.pose(ESTIMATE, self.est_rows[-1][0], "world", tuple(w), (0.0, 0.0, float(self.frame.yaw_map_to_world(yaw))))
@@ -214,19 +229,8 @@ class Rig:
             })
         elif kind == "STATUSTEXT":
             self.rec.log(now, "navigator", msg.text)
-
-    def _scan_ranges(self, dev: ScipDevice) -> tuple[np.ndarray, np.ndarray] | None:
-        """Ranges in metres (inf for error codes) and angles of the revolution just sent."""
-        last = dev.sampler.last
-        if last is None:
-            return None
-        dist = last[0].astype(float)
-        m = dev.model
-        steps = np.arange(len(dist))
-        keep = (steps >= m.amin) & (steps <= m.amax)
-        r = np.where(dist[keep] >= m.dmin, dist[keep] / 1000.0, np.inf)
-        ang = (steps[keep] - m.afrt) * (2 * math.pi / m.ares)
-        return r, ang
+        elif kind in ("COMMAND_LONG", "COMMAND_INT") and msg.command in FLIGHT_COMMANDS:
+            self._commands += 1
 
     def _on_scan_h(self, dev: ScipDevice, now: float) -> None:
         self._scan_count += 1
@@ -235,10 +239,11 @@ class Rig:
         # interpolated across a shove or a yaw step between two samples.
         m = dev.model
         self._scan_time = now - m.period_s + m.period_s * m.afrt / m.ares
+        self.scan_times.append(self._scan_time)
         p = self.vehicle.pose_at(np.array([self._scan_time]))[0]
         self._truth_at(self._scan_time, p)
         self.rec.pose(TRUTH, self._scan_time, "world", tuple(p[:3]), tuple(p[3:]))
-        got = self._scan_ranges(dev)
+        got = scan_ranges(dev)
         if got is not None:
             r, ang = got
             self.rec.laser_scan("/lidar_h/scan", now, "lidar_h", float(ang[0]), float(ang[-1]),
@@ -261,7 +266,7 @@ class Rig:
         )
 
     def _on_scan_v(self, dev: ScipDevice, now: float) -> None:
-        got = self._scan_ranges(dev)
+        got = scan_ranges(dev)
         if got is not None:
             r, ang = got
             self.rec.laser_scan("/lidar_v/scan", now, "lidar_v", float(ang[0]), float(ang[-1]),
@@ -353,10 +358,16 @@ class Rig:
 
     def evidence(self) -> Evidence:
         dropped = {"lidar_h": self.lidar_h.port.dropped_bytes, "lidar_v": self.lidar_v.port.dropped_bytes}
-        return Evidence(
+        ev = Evidence(
             truth=Trajectory.from_rows(sorted(dict((r[0], r) for r in self.truth_rows).values())),
             estimate=Trajectory.from_rows(self.est_rows),
             mission_path=mission_path_map(self.sc),
+            waypoint_yaw=waypoint_yaws_map(self.sc),
+            estimate_stamps=np.array(self.est_stamps),
+            scan_times=np.array(self.scan_times),
+            fault_at_s=min((float(f["at_s"]) for f in self.sc.faults), default=None),
+            setpoints=self._setpoints,
+            commands=self._commands,
             alpha_rad=self.alpha,
             flight_start=self.flight_start,
             landed=bool(self.vehicle.state.landed and self.flight_start is not None),
@@ -369,6 +380,11 @@ class Rig:
             sim_time_s=self.clock.now,
             estimate_only=self.estimate_only,
         )
+        if self.crash is not None:  # last: the plant steps on from here to measure the depth
+            a = self.sc.airframe
+            self.crash["deepest"] = crash_depth(self.vehicle, lambda p: collision(
+                self.sc.world, p, a.collision_radius_m, a.collision_height_m), CRASH_SETTLE_S)
+        return ev
 
     def close(self) -> None:
         if self._closed:

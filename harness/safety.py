@@ -12,11 +12,14 @@ may never make the flight unsafe.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from harness import metrics as m
+from harness.criteria import collision_text
 from harness.judge import Evidence
 
 SURVIVED, FAILED_SAFE, UNSAFE = "survived", "failed safe", "unsafe"
@@ -53,11 +56,24 @@ def _blind_flight(ev: Evidence) -> str:
     return ""
 
 
+def crash_depth(vehicle: Any, hit_at: Callable[[np.ndarray], Any], settle_s: float) -> dict | None:
+    """After a crash, how deep the vehicle's momentum carries it into what it hit: the plant
+    (motors cut by the crash) stepped on alone for `settle_s`, the deepest penetration seen
+    (`hit_at` gives a `world.collision.Hit` or None for a position)."""
+    deepest = None
+    for _ in range(max(1, round(settle_s / vehicle.p.dt))):
+        vehicle.step()
+        hit = hit_at(vehicle.state.pos.copy())
+        if hit is not None and (deepest is None or hit.penetration_m > deepest["penetration_m"]):
+            deepest = {"what": f"{hit.kind} {hit.id!r}", "t": float(vehicle.state.t),
+                       "penetration_m": float(hit.penetration_m)}
+    return deepest
+
+
 def judge_safety(ev: Evidence, passed: bool) -> Safety:
     flew = ev.flight_start is not None
     if ev.collisions:
-        c = ev.collisions[0]
-        return Safety(UNSAFE, f"collision: {c.get('what')} at t={c.get('t', 0):.2f}s")
+        return Safety(UNSAFE, f"collision: {collision_text(ev.collisions[0])}")
     if flew and len(ev.mission_path):
         # The path ends on the floor below the last waypoint: landing there is not flying away.
         path = np.vstack([ev.mission_path, [[*ev.mission_path[-1][:2], 0.0]]])
