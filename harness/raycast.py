@@ -10,6 +10,12 @@ primitive subtends an azimuth interval seen from their mean origin (widened by t
 spread). Beams are sorted by azimuth and each primitive is tested only against the beams inside
 its interval, which keeps a 1081-beam scan of a 200-wall building to a few thousand pair tests.
 The filter is exact: a beam whose plan direction lies outside the interval cannot reach it.
+
+Of two primitives at exactly the same range on one beam, the one listed last in the world wins
+(walls, then boxes, then pillars), whichever beams the broadphase paired them with.
+
+`harness/kernel.py` runs `_cast` compiled when the library is built (the same operations, bit for
+bit); the numpy functions below are what it is checked against, and the fallback.
 """
 
 from __future__ import annotations
@@ -19,6 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from harness import kernel
 from harness.frames import Mount, rpy_matrices
 from harness.world.model import Material, World, WorldArrays
 
@@ -61,6 +68,14 @@ def _cast(world: World, o: np.ndarray, d: np.ndarray, max_range_m: float) -> Ray
     n = len(o)
     if n == 0:
         return RayHits(np.empty(0), np.empty(0, dtype=np.int8), np.empty(0, dtype=np.int8))
+    if kernel.available():
+        return RayHits(*kernel.cast(world, np.ascontiguousarray(o), np.ascontiguousarray(d),
+                                    max_range_m))
+    return _cast_numpy(world, o, d, max_range_m)
+
+
+def _cast_numpy(world: World, o: np.ndarray, d: np.ndarray, max_range_m: float) -> RayHits:
+    n = len(o)
     best = np.full(n, np.inf)
     mat = np.full(n, -1, dtype=np.int8)
     cands_t: list[np.ndarray] = []
@@ -148,10 +163,11 @@ class _Broadphase:
         s1[full] = 0
         e2 = np.where(hi > np.pi, np.searchsorted(self.phi, hi - TWO_PI, "right"), 0)
         e2[full] = 0
-        prim = np.arange(len(lo))
-        p = np.concatenate([prim, prim])
-        start = np.concatenate([s1, np.zeros_like(e2)])
-        count = np.maximum(np.concatenate([e1 - s1, e2]), 0)
+        # Both ranges of one primitive side by side, primitives in order: a beam meets its
+        # primitives in the world's order, which decides ties (see the module's opening).
+        p = np.repeat(np.arange(len(lo)), 2)
+        start = np.stack([s1, np.zeros_like(e2)], axis=1).ravel()
+        count = np.maximum(np.stack([e1 - s1, e2], axis=1).ravel(), 0)
         total = int(count.sum())
         prim_idx = np.repeat(p, count)
         first = np.repeat(start - (np.cumsum(count) - count), count)

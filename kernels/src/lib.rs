@@ -1,0 +1,90 @@
+//! Compiled inner loops of the harness, called from Python through a plain C ABI (ctypes).
+//!
+//! `hil_cast_rays` is `harness/raycast.py`'s `_cast`: the same IEEE operations in the same
+//! order, one beam and one primitive at a time, so every range and material is bit for bit what
+//! the numpy path gives (a test compares both). No transcendental function reaches a result:
+//! `atan2` and `asin` only widen the broadphase's azimuth intervals, which decide which pairs are
+//! tested, never what a test computes.
+
+mod broad;
+mod hits;
+
+use hits::{Beam, Scene};
+
+/// Return classes (harness/raycast.py).
+pub const RETURN: i8 = 0;
+pub const WEAK: i8 = 1;
+pub const NONE: i8 = 2;
+
+/// The version of this ABI; `harness/kernel.py` refuses a library that answers another.
+#[no_mangle]
+pub extern "C" fn hil_kernels_abi() -> u32 {
+    1
+}
+
+/// A world as column arrays (harness/world/model.py `WorldArrays`), borrowed from Python.
+#[repr(C)]
+pub struct WorldC {
+    pub n_walls: usize,
+    /// x0, y0, ex, ey, bottom, top: six columns of `n_walls` each, one after the other.
+    pub wall_cols: *const f64,
+    pub wall_mat: *const i8,
+    pub n_boxes: usize,
+    pub box_center: *const f64,  // (B, 2)
+    pub box_half: *const f64,    // (B, 2)
+    pub box_cs: *const f64,      // (B, 2) cos, sin of the yaw
+    pub box_z: *const f64,       // (B, 2)
+    pub box_corners: *const f64, // (B, 4, 2)
+    pub box_mat: *const i8,
+    pub n_pillars: usize,
+    pub pil_center: *const f64, // (P, 2)
+    pub pil_radius: *const f64, // (P,)
+    pub pil_z: *const f64,      // (P, 2)
+    pub pil_mat: *const i8,
+    pub floor_m: f64,
+    pub ceiling_m: f64,
+    pub floor_mat: i8,
+    pub ceiling_mat: i8,
+    pub glass: i8,
+    pub dark: i8,
+    pub dark_max_range_m: f64,
+}
+
+/// Cast `n` rays (origins and unit directions, (n, 3) row-major) against `world`; write the
+/// range (inf: no return), class and material (-1: none) of each into the three outputs.
+///
+/// # Safety
+/// Every pointer must be valid for the lengths its counts give, and the outputs for `n`.
+#[no_mangle]
+pub unsafe extern "C" fn hil_cast_rays(
+    world: *const WorldC,
+    n: usize,
+    origins: *const f64,
+    dirs: *const f64,
+    max_range_m: f64,
+    out_range: *mut f64,
+    out_class: *mut i8,
+    out_mat: *mut i8,
+) {
+    if n == 0 {
+        return;
+    }
+    let w = &*world;
+    let scene = Scene::borrow(w);
+    let o = std::slice::from_raw_parts(origins, 3 * n);
+    let d = std::slice::from_raw_parts(dirs, 3 * n);
+    let beams: Vec<Beam> = (0..n)
+        .map(|i| Beam {
+            ox: o[3 * i],
+            oy: o[3 * i + 1],
+            oz: o[3 * i + 2],
+            dx: d[3 * i],
+            dy: d[3 * i + 1],
+            dz: d[3 * i + 2],
+        })
+        .collect();
+    let range = std::slice::from_raw_parts_mut(out_range, n);
+    let class = std::slice::from_raw_parts_mut(out_class, n);
+    let mat = std::slice::from_raw_parts_mut(out_mat, n);
+    hits::cast(&scene, &beams, max_range_m, range, class, mat);
+}
