@@ -6,8 +6,9 @@ PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 CARGO ?= cargo
 NAV_BIN := nav/target/release/orthonav
+KERNELS := kernels/target/release/libhil_kernels.so
 
-.PHONY: all venv nav test test-py test-nav test-load lint demo bench mutants fuzz fuzz-parsers soak clean
+.PHONY: all venv nav kernels test test-py test-nav test-load lint demo bench mutants fuzz fuzz-parsers soak clean
 
 all: test
 
@@ -24,7 +25,14 @@ $(PACE_SO): emulators/pace_write.c
 
 venv: $(STAMP) $(PACE_SO)
 
-nav: $(NAV_BIN)
+nav: $(NAV_BIN) $(KERNELS)
+
+# The harness's compiled ray caster (harness/kernel.py loads it; without it numpy does the work).
+kernels: $(KERNELS)
+
+$(KERNELS): $(shell find kernels/src -name '*.rs' 2>/dev/null) kernels/Cargo.toml
+	cd kernels && $(CARGO) build --release --locked 2>&1 | tail -n 3
+	@test -f $(KERNELS)
 
 $(NAV_BIN): $(shell find nav/src nav/benches -name '*.rs' 2>/dev/null) nav/Cargo.toml
 	cd nav && $(CARGO) build --release --locked 2>&1 | tail -n 3
@@ -35,13 +43,15 @@ lint: venv
 	$(PY) tools/cite_docs.py --check
 	cd nav && $(CARGO) fmt --check
 	cd nav && $(CARGO) clippy --release --locked --all-targets -- -D warnings
+	cd kernels && $(CARGO) fmt --check
+	cd kernels && $(CARGO) clippy --release --locked --all-targets -- -D warnings
 
 test-nav: nav
 	cd nav && $(CARGO) test --release --locked
 
 # In parallel, one worker per core; a file's tests stay on one worker (module fixtures fly once).
 test-py: venv nav
-	$(PY) -m pytest -q -n auto --dist loadfile
+	HIL_KERNEL=require $(PY) -m pytest -q -n auto --dist loadfile
 
 test: lint test-nav test-py
 
@@ -82,4 +92,4 @@ fuzz-parsers:
 	cd nav && ./target/release/examples/fuzz_parsers all 10000000 1
 
 clean:
-	rm -rf $(VENV) nav/target $(PACE_SO)
+	rm -rf $(VENV) nav/target kernels/target $(PACE_SO)
