@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import selectors
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from typing import Protocol
 
@@ -125,7 +125,7 @@ class EventLoop:
         self.read_only_while_held = read_only_while_held and mode == "lockstep"
         # Called at the end of every iteration: deferred output goes out (`pty.OutputBatch`).
         self._flushes: list[Callable[[], None]] = []
-        self._batch: tuple[Device, Callable[[], bool]] | None = None
+        self._batch: tuple[frozenset[int], Callable[[], bool]] | None = None
 
     def add(self, device: Device) -> None:
         self._devices.append(device)
@@ -133,14 +133,18 @@ class EventLoop:
     def remove(self, device: Device) -> None:
         self._devices.remove(device)
 
-    def batch_while_alone(self, device: Device, unobserved: Callable[[], bool]) -> None:
-        """Lockstep: run `device`'s events (the plant's fixed steps) one after another in one
-        iteration while it alone is due and `unobserved()` says nothing outside the loop would
-        act on the instants in between (whoever calls `run_once` checks its state only between
-        iterations). Each instant is dispatched exactly as an iteration of its own would be;
-        what is skipped between them is the readiness poll, which in lockstep without a hold
-        only depends on the wall clock. `run(until=...)` may then pass `until` by a batch."""
-        self._batch = (device, unobserved)
+    def batch_while_alone(self, devices: Device | Iterable[Device],
+                          unobserved: Callable[[], bool]) -> None:
+        """Lockstep: run the events of `devices` (the plant's fixed steps, the autopilot's
+        streams, the truth sampler) one instant after another in one iteration while only they
+        are due and `unobserved()` says nothing outside the loop would act on the instants in
+        between (whoever calls `run_once` checks its state only between iterations). Each instant
+        is dispatched exactly as an iteration of its own would be; what is skipped between them
+        is the readiness poll, which in lockstep without a hold only depends on the wall clock,
+        and the flush: their output goes out at the end of the batch, one tap per instant, in
+        one write per port. `run(until=...)` may then pass `until` by a batch."""
+        members = (devices,) if not isinstance(devices, Iterable) else tuple(devices)
+        self._batch = (frozenset(map(id, members)), unobserved)
 
     def add_flush(self, flush: Callable[[], None]) -> None:
         """`flush()` runs at the end of every iteration, before the loop next waits."""
@@ -269,17 +273,21 @@ class EventLoop:
                 # others' events at this same instant still run, in order, before time stands
                 # still.
 
-    def _run_batch(self, device: Device, unobserved: Callable[[], bool]) -> None:
+    def _run_batch(self, members: frozenset[int], unobserved: Callable[[], bool]) -> None:
         while self._hold is None and unobserved():
-            t = device.next_event_time()
-            if t is None:
-                return
+            t_member = t_other = None
             for d in self._devices:
-                if d is not device:
-                    u = d.next_event_time()
-                    if u is not None and u <= t:
-                        return  # someone else is due: an iteration of its own
-            self.clock.now = max(self.clock.now, t)
+                u = d.next_event_time()
+                if u is None:
+                    continue
+                if id(d) in members:
+                    if t_member is None or u < t_member:
+                        t_member = u
+                elif t_other is None or u < t_other:
+                    t_other = u
+            if t_member is None or (t_other is not None and t_other <= t_member):
+                return  # nothing of ours is due, or someone else is: an iteration of its own
+            self.clock.now = max(self.clock.now, t_member)
             self._dispatch()
 
     def run(self, until: float | None = None, stop: Callable[[], bool] | None = None) -> None:

@@ -59,7 +59,7 @@ class _Packed:
             len(arr.pil_center), p[6], p[7], p[8], m[2], world.floor_m, world.ceiling_m,
             int(world.floor_material), int(world.ceiling_material), int(Material.GLASS),
             int(Material.DARK), world.dark_max_range_m)
-        self.ref = ctypes.byref(self.struct)
+        self.address = ctypes.addressof(self.struct)
 
 
 def _load() -> ctypes.CDLL | None:
@@ -77,8 +77,10 @@ def _load() -> ctypes.CDLL | None:
                               "`make kernels` or set HIL_KERNEL=numpy") from e
         return None
     lib.hil_cast_rays.restype = None
-    lib.hil_cast_rays.argtypes = [ctypes.c_void_p, ctypes.c_size_t, _F64P, _F64P, ctypes.c_double,
-                                  _F64P, _I8P, _I8P]
+    # Plain addresses (`ndarray.ctypes.data`): cheaper per call than typed pointers.
+    lib.hil_cast_rays.argtypes = [ctypes.c_void_p, ctypes.c_size_t, ctypes.c_void_p,
+                                  ctypes.c_void_p, ctypes.c_double, ctypes.c_void_p,
+                                  ctypes.c_void_p, ctypes.c_void_p]
     return lib
 
 
@@ -106,7 +108,8 @@ def cast(world: World, o: np.ndarray, d: np.ndarray,
     rng = np.empty(n)
     klass = np.empty(n, dtype=np.int8)
     mat = np.empty(n, dtype=np.int8)
-    _LIB.hil_cast_rays(got[1].ref, n, o.ctypes.data_as(_F64P), d.ctypes.data_as(_F64P),
-                       float(max_range_m), rng.ctypes.data_as(_F64P), klass.ctypes.data_as(_I8P),
-                       mat.ctypes.data_as(_I8P))
+    if o.dtype != np.float64 or d.dtype != np.float64 or o.shape != (n, 3) or d.shape != (n, 3):
+        raise ValueError("rays: origins and directions must be float64 arrays of shape (N, 3)")
+    _LIB.hil_cast_rays(got[1].address, n, o.ctypes.data, d.ctypes.data, float(max_range_m),
+                       rng.ctypes.data, klass.ctypes.data, mat.ctypes.data)
     return rng, klass, mat

@@ -159,10 +159,6 @@ class Rig:
                  *(getattr(lk.link, "port", None) for lk in self.stub.links)]
         self.paced_ports = [p for p in ports if isinstance(p, PtyPort)]
         self._pace = not self.lockstep and len(self.paced_ports) == len(ports)
-        # The plant's steps between other events run in one iteration while the session would
-        # see nothing to act on (see `_unobserved`).
-        self._mission_done_seen = False
-        self.loop.batch_while_alone(self.vehicle, self._unobserved)
         self.lidar_h_path = str(self.lidar_h.port.path)
         self.lidar_v_path = str(self.lidar_v.port.path)
         targets = FaultTargets(
@@ -173,7 +169,13 @@ class Rig:
         self.faults = FaultSchedule(sc.faults, targets, lambda t, e: self.rec.json(FAULTS, t, e),
                                     str(sc.path))
         self.loop.add(self.faults)
-        self.loop.add(Periodic(1.0 / TRUTH_RATE_HZ, self._sample))
+        sampler = Periodic(1.0 / TRUTH_RATE_HZ, self._sample)
+        self.loop.add(sampler)
+        # The plant's steps, the autopilot's streams and the truth samples between two scanner
+        # (or fault) events run in one iteration while the session would see nothing to act on
+        # (see `_unobserved`); their bytes go out together before the next scan.
+        self._mission_done_seen = False
+        self.loop.batch_while_alone((self.vehicle, self.stub, sampler), self._unobserved)
         self._record_world()
         self.emitter = pace(self.loop, self.paced_ports) if self._pace else None  # last: a thread
 

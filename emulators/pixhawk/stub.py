@@ -164,11 +164,13 @@ class PixhawkStub(LoopDevice):
     # --- Device protocol -------------------------------------------------------------------------
 
     def next_event_time(self) -> float | None:
-        times = [self._next_heartbeat]
+        best = self._next_heartbeat
         for lk in self.links:
             if lk.next_due:
-                times.append(min(lk.next_due.values()))
-        return min(times)
+                t = min(lk.next_due.values())
+                if t < best:
+                    best = t
+        return best
 
     def advance(self, now: float) -> None:
         self.now = now

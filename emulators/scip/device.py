@@ -270,12 +270,14 @@ class ScipDevice:
     # --- the loop's Device protocol ---------------------------------------------------------------
 
     def next_event_time(self) -> float | None:
-        times = [t for t in (self._next_scan_time(), self.faults.next_time()) if t is not None]
-        if self._pending:
-            times.append(max(self._pending[0][0], self.stalled_until))
-        if (t := self.port.next_event_time()) is not None:
-            times.append(t)
-        return min(times) if times else None
+        # The earliest of the next scan, fault, reply and paced output (the loop asks often).
+        best = None if self.stream is None else self.stream.next_t0 + self.model.period_s
+        for t in (self.faults.next_time(),
+                  max(self._pending[0][0], self.stalled_until) if self._pending else None,
+                  self.port.next_event_time()):
+            if t is not None and (best is None or t < best):
+                best = t
+        return best
 
     def _next_scan_time(self) -> float | None:
         return None if self.stream is None else self.stream.next_t0 + self.period_s
