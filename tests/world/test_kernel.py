@@ -8,12 +8,12 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from test_raycast_bench import building_200_walls
 
 from harness import kernel, raycast
 from harness.frames import MOUNT_H, MOUNT_V
 from harness.raycast import ScannerView
 from harness.world import Box, Material, Pillar, Wall, World
-from test_raycast_bench import building_200_walls
 
 pytestmark = pytest.mark.skipif(not kernel.available(), reason="compiled kernel not built")
 
