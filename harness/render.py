@@ -12,14 +12,13 @@ import sys
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
-import matplotlib
+import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+from matplotlib.patches import Circle, FancyArrow, Polygon
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from matplotlib.patches import Circle, FancyArrow, Polygon  # noqa: E402
-
-from harness.world.model import Material, World  # noqa: E402
+from harness.world.model import Material, World
 
 WALL_COLOURS = {Material.MATTE: "#222222", Material.DARK: "#7b3fa0", Material.GLASS: "#3fa7d6"}
 
@@ -33,25 +32,26 @@ def render_world(world: World, path_png: str | Path,
     `paths`: named (or unnamed) (N, >=2) arrays of world x, y; `scan_points`: (M, >=2) world
     points; `start`: (x, y, yaw_rad) drawn as an arrow. Returns the file written.
     """
-    fig, ax = plt.subplots(figsize=(9, 7), dpi=110)
-    try:
-        _draw(ax, world, paths, scan_points, start)
-        ax.set_title(title or world.name)
-        ax.set_aspect("equal")
-        ax.set_xlabel("x east [m]")
-        ax.set_ylabel("y north [m]")
-        ax.grid(True, lw=0.3, alpha=0.5)
-        if ax.get_legend_handles_labels()[0]:
-            ax.legend(loc="upper right", fontsize=7)
-        path_png = Path(path_png)
-        path_png.parent.mkdir(parents=True, exist_ok=True)
-        fig.savefig(path_png, bbox_inches="tight")
-    finally:
-        plt.close(fig)
+    # A Figure on its own Agg canvas, not pyplot: no global figure state, and pyplot's import
+    # (about a second) is never paid.
+    fig = Figure(figsize=(9, 7), dpi=110)
+    FigureCanvasAgg(fig)
+    ax = fig.subplots()
+    _draw(ax, world, paths, scan_points, start)
+    ax.set_title(title or world.name)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x east [m]")
+    ax.set_ylabel("y north [m]")
+    ax.grid(True, lw=0.3, alpha=0.5)
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(loc="upper right", fontsize=7)
+    path_png = Path(path_png)
+    path_png.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path_png, bbox_inches="tight")
     return path_png
 
 
-def _draw(ax: plt.Axes, world: World, paths: Mapping[str, np.ndarray] | Sequence[np.ndarray] | None,
+def _draw(ax: Axes, world: World, paths: Mapping[str, np.ndarray] | Sequence[np.ndarray] | None,
           scan_points: np.ndarray | None, start: tuple[float, float, float] | None) -> None:
     seen: set[str] = set()
     for w in world.walls:
