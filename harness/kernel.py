@@ -1,31 +1,19 @@
-"""The compiled ray caster (`kernels/`, a Rust cdylib with a C ABI) loaded through ctypes.
-
-`make` builds it (`make kernels`, run by every target that flies). It computes what the numpy
-path in `harness/raycast.py` computes, bit for bit (tests/world/test_kernel.py compares them), at
-a fraction of the cost. Without the library the numpy path is used; `HIL_KERNEL=numpy` asks for
-it, and `HIL_KERNEL=require` makes a missing library an error instead (the test suite sets it so
-a broken build cannot pass unnoticed).
+"""Ray casting compiled: a world packed for `hil_cast_rays` of the kernels library
+(emulators/compiled.py), which computes what the numpy path in `harness/raycast.py` computes,
+bit for bit (tests/world/test_kernel.py compares them).
 """
 
 from __future__ import annotations
 
 import ctypes
-import os
-from pathlib import Path
 
 import numpy as np
 
+from emulators import compiled
 from harness.world.model import Material, World, WorldArrays
-
-ABI = 1
-LIBRARY = Path(__file__).resolve().parent.parent / "kernels" / "target" / "release" / "libhil_kernels.so"
 
 _F64P = ctypes.POINTER(ctypes.c_double)
 _I8P = ctypes.POINTER(ctypes.c_int8)
-
-
-class KernelError(RuntimeError):
-    """The compiled kernel was required but cannot be used."""
 
 
 class _WorldC(ctypes.Structure):
@@ -62,42 +50,19 @@ class _Packed:
         self.address = ctypes.addressof(self.struct)
 
 
-def _load() -> ctypes.CDLL | None:
-    wanted = os.environ.get("HIL_KERNEL", "auto")
-    if wanted == "numpy":
-        return None
-    try:
-        lib = ctypes.CDLL(str(LIBRARY))
-        lib.hil_kernels_abi.restype = ctypes.c_uint32
-        if lib.hil_kernels_abi() != ABI:
-            raise OSError(f"ABI {lib.hil_kernels_abi()}, expected {ABI}: rebuild with `make kernels`")
-    except OSError as e:
-        if wanted == "require":
-            raise KernelError(f"compiled ray caster {LIBRARY} unusable ({e}); build it with "
-                              "`make kernels` or set HIL_KERNEL=numpy") from e
-        return None
-    lib.hil_cast_rays.restype = None
-    # Plain addresses (`ndarray.ctypes.data`): cheaper per call than typed pointers.
-    lib.hil_cast_rays.argtypes = [ctypes.c_void_p, ctypes.c_size_t, ctypes.c_void_p,
-                                  ctypes.c_void_p, ctypes.c_double, ctypes.c_void_p,
-                                  ctypes.c_void_p, ctypes.c_void_p]
-    return lib
-
-
-_LIB = _load()
 _PACKED: dict[int, tuple[World, _Packed]] = {}
 
 
 def available() -> bool:
     """Whether ray casting runs compiled."""
-    return _LIB is not None
+    return compiled.available()
 
 
 def cast(world: World, o: np.ndarray, d: np.ndarray,
          max_range_m: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(range, class, material) of rays from `o` along unit `d` (N, 3 each, float64, C order),
     as `harness.raycast._cast` computes them."""
-    assert _LIB is not None, "check available() first"
+    assert compiled.LIB is not None, "check available() first"
     got = _PACKED.get(id(world))
     if got is None or got[0] is not world:
         if len(_PACKED) > 64:
@@ -110,6 +75,6 @@ def cast(world: World, o: np.ndarray, d: np.ndarray,
     mat = np.empty(n, dtype=np.int8)
     if o.dtype != np.float64 or d.dtype != np.float64 or o.shape != (n, 3) or d.shape != (n, 3):
         raise ValueError("rays: origins and directions must be float64 arrays of shape (N, 3)")
-    _LIB.hil_cast_rays(got[1].address, n, o.ctypes.data, d.ctypes.data, float(max_range_m),
+    compiled.LIB.hil_cast_rays(got[1].address, n, o.ctypes.data, d.ctypes.data, float(max_range_m),
                        rng.ctypes.data, klass.ctypes.data, mat.ctypes.data)
     return rng, klass, mat

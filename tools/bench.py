@@ -5,9 +5,11 @@
 - accuracy (ATE, heading RMSE) of each navigator in estimate-only runs of every fixture, with and
   without fast yaw;
 - the paper's figures 4-6: translation from points, lines and both on office_loop;
-- the harness itself: lockstep speed per fixture; in real time (`tools/bench_realtime.py`), scan
-  period jitter, the stub's attitude rate and the latency from a scan to the setpoint that
-  answers it, idle and under load, through the emitter and the loop's own writes.
+- the harness itself: lockstep speed per fixture on one core, beside the same flights by an
+  earlier commit's harness (tools/bench_lockstep.py `BASELINE`); in real time
+  (`tools/bench_realtime.py`), scan period jitter, the stub's attitude rate and the latency from
+  a scan to the setpoint that answers it, idle and under load, through the emitter and the loop's
+  own writes.
 - real recordings: every available log x every navigator through `hil replay-log`
   (tools/bench_logs.py).
 
@@ -18,6 +20,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 import re
 import subprocess
 import sys
@@ -28,6 +31,7 @@ from pathlib import Path
 REPO_ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO_ROOT))  # run as a script from the checkout: `python tools/bench.py`
 
+import bench_lockstep  # noqa: E402
 import bench_realtime  # noqa: E402
 import numpy as np  # noqa: E402
 from bench_logs import real_recordings, section  # noqa: E402
@@ -105,14 +109,30 @@ def translation_modes(tmp: Path) -> tuple[list[dict], Path]:
 
 
 def lockstep_speed(tmp: Path) -> list[dict]:
+    """Each fixture flown in lockstep by this checkout and by the baseline commit's harness, one
+    after the other, pinned to one CPU with the navigator (its cost counts, as on one core)."""
+    (tmp / "baseline").mkdir()
+    tree = bench_lockstep.export_tree(bench_lockstep.BASELINE, tmp / "baseline")
+    cpus = os.sched_getaffinity(0)
+    os.sched_setaffinity(0, {min(cpus)})
     rows = []
-    for name in FIXTURES:
-        res = _run(find_scenario(name), None, tmp / f"ls-{name}")
-        med, p99 = _cost_ms(res)
-        rows.append({"scenario": name, "sim_s": res.sim_s, "wall_s": res.wall_s,
-                     "speed": res.sim_s / res.wall_s, "passed": res.passed, "cost_ms": med, "cost_p99_ms": p99})
-        print(f"  lockstep {name:12s} {res.sim_s:6.1f} s simulated in {res.wall_s:5.1f} s wall "
-              f"({res.sim_s / res.wall_s:.1f}x)", flush=True)
+    try:
+        for name in FIXTURES:
+            cpu0 = time.process_time()
+            res = _run(find_scenario(name), None, tmp / f"ls-{name}")
+            cpu = time.process_time() - cpu0
+            base = bench_lockstep.fly_baseline(tree, name, str(REPO / "nav/target/release/orthonav"))
+            med, p99 = _cost_ms(res)
+            rows.append({"scenario": name, "sim_s": res.sim_s, "wall_s": res.wall_s,
+                         "speed": res.sim_s / res.wall_s, "cpu_s": cpu,
+                         "base_wall_s": base["wall"], "base_speed": base["sim"] / base["wall"],
+                         "base_cpu_s": base["cpu"], "passed": res.passed and base["passed"],
+                         "cost_ms": med, "cost_p99_ms": p99})
+            print(f"  lockstep {name:12s} {res.sim_s:6.1f} s simulated in {res.wall_s:5.1f} s wall "
+                  f"({res.sim_s / res.wall_s:.1f}x); baseline {base['wall']:5.1f} s "
+                  f"({base['sim'] / base['wall']:.1f}x)", flush=True)
+    finally:
+        os.sched_setaffinity(0, cpus)
     return rows
 
 
@@ -197,8 +217,17 @@ def main() -> int:
         "",
         "## The harness: lockstep speed with the reference navigator (flying)",
         "",
-        *_table(ls, [("scenario", "scenario", ""), ("simulated s", "sim_s", ".1f"), ("wall s", "wall_s", ".1f"),
-                     ("speed x", "speed", ".1f"), ("passed", "passed", ""), ("orthonav cost median ms", "cost_ms", ".3f")]),
+        f"Each fixture flown by this checkout and by the harness of commit "
+        f"{bench_lockstep.BASELINE[:8]} (before the compiled kernels and the batched streams; "
+        "the same navigator binary), one after the other, pinned to one CPU with the navigator. "
+        "Wall time is the whole run (set-up, flight, judge, report, PNG); harness CPU is this "
+        f"process's. Machine load (1-minute average) when this was written: {os.getloadavg()[0]:.1f}.",
+        "",
+        *_table(ls, [("scenario", "scenario", ""), ("simulated s", "sim_s", ".1f"),
+                     ("wall s before", "base_wall_s", ".1f"), ("wall s", "wall_s", ".1f"),
+                     ("speed x before", "base_speed", ".1f"), ("speed x", "speed", ".1f"),
+                     ("harness CPU s before", "base_cpu_s", ".2f"), ("harness CPU s", "cpu_s", ".2f"),
+                     ("passed", "passed", ""), ("orthonav cost median ms", "cost_ms", ".3f")]),
         "",
         *bench_realtime.section(rt, started),
         "",

@@ -2,7 +2,13 @@
 navigator and print wall seconds, simulated seconds and the speed factor (medians), then the
 ray-casting cost of one 1081-beam scan against a 200-wall building.
 
-`python tools/bench_lockstep.py [-n 3] [--scenario office_loop] [--nav PATH] [--no-pin]`
+`python tools/bench_lockstep.py [-n 3] [--scenario office_loop] [--nav PATH] [--no-pin]
+[--baseline [COMMIT]]`
+
+With `--baseline` the same figures are measured for an earlier commit too (default `BASELINE`,
+the harness before the compiled kernels and the batched streams), in the same run: its tree is
+exported with `git archive` and its own copy of this script flies the same scenario, with the
+same navigator binary, alternating with this checkout's flights so both see the same machine.
 
 By default the process and the navigator it starts are pinned to one CPU (the first this process
 may use), so the figure includes the navigator's own cost, as on a one-core machine. Wall time
@@ -15,8 +21,10 @@ from __future__ import annotations
 
 import argparse
 import os
+import re
 import resource
 import statistics
+import subprocess
 import sys
 import tempfile
 import time
@@ -33,6 +41,13 @@ from harness.frames import MOUNT_H  # noqa: E402
 from harness.raycast import ScannerView  # noqa: E402
 from harness.run import RunOptions, run_scenario  # noqa: E402
 from tests.world.test_raycast_bench import building_200_walls  # noqa: E402
+
+# The harness before this file's comparison began: numpy ray casting, one loop iteration per
+# stream message (docs/BENCHMARKS.md, lockstep section).
+BASELINE = "f4aaf08712c26e7a7af2e417f8aac2dfe202559e"
+_RUN_LINE = re.compile(r"run \d+: ([\d.]+) s simulated, ([\d.]+) s wall .*flight ([\d.]+) s .*"
+                       r"CPU harness ([\d.]+) s, navigator ([\d.]+) s; (passed|FAILED)")
+_RAYCAST_LINE = re.compile(r"raycast: .* median ([\d.]+) ms, min ([\d.]+) ms")
 
 
 def _load() -> str:
@@ -91,6 +106,77 @@ def raycast_ms(runs: int = 200) -> tuple[float, float]:
     return 1e3 * float(np.median(dts)), 1e3 * min(dts)
 
 
+def export_tree(commit: str, dest: Path) -> Path:
+    """The repository's files at `commit` under `dest` (no .git, nothing built)."""
+    archive = subprocess.run(["git", "-C", str(REPO_ROOT), "archive", "--format=tar", commit],
+                             check=True, capture_output=True).stdout
+    subprocess.run(["tar", "-x", "-C", str(dest)], input=archive, check=True)
+    return dest
+
+
+def fly_baseline(tree: Path, name: str, nav: str) -> dict:
+    """One flight of `name` by the exported tree's own bench script (its harness, our navigator
+    binary), figures parsed from what it prints."""
+    env = {**os.environ, "HIL_KERNEL": "numpy"}
+    out = subprocess.run([sys.executable, str(tree / "tools" / "bench_lockstep.py"), "-n", "1",
+                          "--scenario", name, "--nav", nav, "--no-raycast", "--no-pin"],
+                         cwd=tree, env=env, capture_output=True, text=True, check=True).stdout
+    m = _RUN_LINE.search(out)
+    if m is None:
+        raise RuntimeError(f"baseline bench printed no run line:\n{out}")
+    sim, wall, drive, cpu, nav_cpu = (float(x) for x in m.groups()[:5])
+    return {"sim": sim, "wall": wall, "drive": drive, "cpu": cpu, "nav_cpu": nav_cpu,
+            "passed": m.group(6) == "passed"}
+
+
+def baseline_raycast_ms(tree: Path) -> tuple[float, float]:
+    out = subprocess.run([sys.executable, str(tree / "tools" / "bench_lockstep.py"), "-n", "0",
+                          "--no-pin"], cwd=tree, env={**os.environ, "HIL_KERNEL": "numpy"},
+                         capture_output=True, text=True, check=True).stdout
+    m = _RAYCAST_LINE.search(out)
+    if m is None:
+        raise RuntimeError(f"baseline bench printed no ray-casting line:\n{out}")
+    return float(m.group(1)), float(m.group(2))
+
+
+def medians(rows: list[dict]) -> dict:
+    """Median of each figure over flights; `speed` and `flight_speed` from the medians."""
+    if not rows:
+        return {}
+    med = {k: statistics.median(r[k] for r in rows) for k in ("sim", "wall", "drive", "cpu",
+                                                               "nav_cpu")}
+    med["speed"] = med["sim"] / med["wall"]
+    med["flight_speed"] = med["sim"] / med["drive"]
+    med["passed"] = all(r["passed"] for r in rows)
+    return med
+
+
+def compare(name: str, runs: int, nav: str | None, tree: Path | None, tmp: Path,
+            report: bool = True) -> tuple[dict, dict]:
+    """Medians of `runs` flights of `name` by this checkout and (with `tree`) by the baseline,
+    alternating: (now, baseline)."""
+    nav_bin = str(ORTHONAV) if nav is None else nav.split()[0]
+    now_rows, base_rows = [], []
+    for i in range(runs):
+        r = fly(name, nav, tmp / f"{name}-{i}")
+        now_rows.append(r)
+        if report:
+            _print_run("now", i, r)
+        if tree is not None:
+            b = fly_baseline(tree, name, nav_bin)
+            base_rows.append(b)
+            if report:
+                _print_run("baseline", i, b)
+    return medians(now_rows), medians(base_rows)
+
+
+def _print_run(label: str, i: int, r: dict) -> None:
+    print(f"  {label} run {i + 1}: {r['sim']:.1f} s simulated, {r['wall']:.2f} s wall "
+          f"({r['sim'] / r['wall']:.1f}x), flight {r['drive']:.2f} s "
+          f"({r['sim'] / r['drive']:.1f}x); CPU harness {r['cpu']:.2f} s, navigator "
+          f"{r['nav_cpu']:.2f} s; {'passed' if r['passed'] else 'FAILED'}", flush=True)
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("-n", "--runs", type=int, default=3, help="flights (0: ray casting only)")
@@ -98,6 +184,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--nav", help=f"navigator binary (default {ORTHONAV})")
     ap.add_argument("--no-pin", action="store_true", help="do not pin to one CPU")
     ap.add_argument("--no-raycast", action="store_true")
+    ap.add_argument("--baseline", nargs="?", const=BASELINE, metavar="COMMIT",
+                    help=f"measure COMMIT's harness beside this one (default {BASELINE[:8]})")
     args = ap.parse_args(argv)
     nav = None
     if args.nav:
@@ -105,31 +193,30 @@ def main(argv: list[str] | None = None) -> int:
     pin = "not pinned"
     if not args.no_pin and hasattr(os, "sched_setaffinity"):
         cpu = min(os.sched_getaffinity(0))
-        os.sched_setaffinity(0, {cpu})  # inherited by the navigator
+        os.sched_setaffinity(0, {cpu})  # inherited by the navigator and the baseline's flights
         pin = f"pinned to CPU {cpu}"
     print(f"{args.scenario} in lockstep x{args.runs} ({pin}; load {_load()})", flush=True)
-    rows = []
-    with tempfile.TemporaryDirectory(prefix="hil-bench-lockstep-") as tmp:
-        for i in range(args.runs):
-            r = fly(args.scenario, nav, Path(tmp) / f"run{i}")
-            rows.append(r)
-            print(f"  run {i + 1}: {r['sim']:.1f} s simulated, {r['wall']:.2f} s wall "
-                  f"({r['sim'] / r['wall']:.1f}x), flight {r['drive']:.2f} s "
-                  f"({r['sim'] / r['drive']:.1f}x); CPU harness {r['cpu']:.2f} s, navigator "
-                  f"{r['nav_cpu']:.2f} s; {'passed' if r['passed'] else 'FAILED'}", flush=True)
-    if rows:
-        sim = statistics.median(r["sim"] for r in rows)
-        wall = statistics.median(r["wall"] for r in rows)
-        drive = statistics.median(r["drive"] for r in rows)
-        cpu = statistics.median(r["cpu"] for r in rows)
-        nav_cpu = statistics.median(r["nav_cpu"] for r in rows)
-        print(f"  median: {sim:.1f} s simulated, {wall:.2f} s wall, speed {sim / wall:.1f}x "
-              f"(flight alone {drive:.2f} s, {sim / drive:.1f}x); CPU harness {cpu:.2f} s, "
-              f"navigator {nav_cpu:.2f} s; load {_load()}", flush=True)
-    if not args.no_raycast:
-        med, best = raycast_ms()
-        print(f"raycast: 1081 beams x 200 walls + 10 pillars: median {med:.3f} ms, "
-              f"min {best:.3f} ms per scan", flush=True)
+    with tempfile.TemporaryDirectory(prefix="hil-bench-lockstep-") as t:
+        tmp = Path(t)
+        tree = None
+        if args.baseline:
+            (tmp / "baseline").mkdir()
+            tree = export_tree(args.baseline, tmp / "baseline")
+        now, base = compare(args.scenario, args.runs, nav, tree, tmp)
+        for label, med in (("now", now), (f"baseline {args.baseline[:8]}" if tree else "", base)):
+            if med:
+                print(f"  median {label}: {med['sim']:.1f} s simulated, {med['wall']:.2f} s wall, "
+                      f"speed {med['speed']:.1f}x (flight alone {med['drive']:.2f} s, "
+                      f"{med['flight_speed']:.1f}x); CPU harness {med['cpu']:.2f} s, navigator "
+                      f"{med['nav_cpu']:.2f} s; load {_load()}", flush=True)
+        if not args.no_raycast:
+            med, best = raycast_ms()
+            print(f"raycast: 1081 beams x 200 walls + 10 pillars: median {med:.3f} ms, "
+                  f"min {best:.3f} ms per scan", flush=True)
+            if tree is not None:
+                med, best = baseline_raycast_ms(tree)
+                print(f"raycast baseline: median {med:.3f} ms, min {best:.3f} ms per scan",
+                      flush=True)
     return 0
 
 

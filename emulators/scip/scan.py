@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from emulators import compiled
 from emulators.scip import codec
 from emulators.scip.models import ScannerModel
 from emulators.scip.room import RangeSource
@@ -27,6 +28,10 @@ class ScanSampler:
         self._measurable = (steps >= model.amin) & (steps <= model.amax)
         self._steps = steps[self._measurable]
         self.angles = (self._steps - model.afrt) * (2.0 * np.pi / model.ares)
+        n, c = model.noise, model.errors
+        self._compiled = compiled.ScanModel(
+            n.sigma_near_m, n.sigma_far_m, n.far_fraction, n.knee_m, model.dmin, model.dmax,
+            c.no_return, c.too_near, c.out_of_range, c.weak) if compiled.available() else None
 
     def revolution(self, t0: float) -> tuple[np.ndarray, np.ndarray]:
         """Distances (mm, error codes below DMIN) and intensities for steps 0..last_step of the
@@ -38,31 +43,43 @@ class ScanSampler:
         m = self.model
         times = t0 + (self._steps / m.ares) * m.period_s
         rng_m, weak = self.source.cast(times, self.angles)
-        rng_m = np.asarray(rng_m, dtype=float)
-        weak = np.asarray(weak, dtype=bool)
+        normal = self.rng.normal(0.0, 1.0, np.shape(rng_m))
+        full_d = np.full(m.last_step + 1, m.errors.unmeasurable, dtype=np.int64)
+        full_i = np.zeros(m.last_step + 1, dtype=np.int64)
+        if self._compiled is not None:
+            dist, inten = compiled.scan_codes(self._compiled, rng_m, weak, normal)
+        else:
+            dist, inten = self._codes(np.asarray(rng_m, dtype=float), np.asarray(weak, dtype=bool),
+                                      normal)
+        full_d[self._measurable] = dist
+        full_i[self._measurable] = inten
+        if len(self._cache) > 4:
+            self._cache.pop(next(iter(self._cache)))
+        self._cache[t0] = (full_d, full_i)
+        self.last = (full_d, full_i)
+        return full_d, full_i
+
+    def _codes(self, rng_m: np.ndarray, weak: np.ndarray,
+               normal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(distance mm or error code, intensity) per measured step: the numpy path of
+        `compiled.scan_codes`."""
+        m = self.model
         finite = np.isfinite(rng_m)
         r = np.where(finite, rng_m, 0.0)
         n = m.noise
         far = n.far_fraction * r if n.far_fraction else np.full(r.shape, n.sigma_far_m)
         sigma = np.where(r <= n.knee_m, n.sigma_near_m, far)
-        mm = np.rint((r + self.rng.normal(0.0, 1.0, r.shape) * sigma) * 1000.0)
+        mm = np.rint((r + normal * sigma) * 1000.0)
         codes = m.errors
         dist = np.where(mm < m.dmin, codes.too_near, mm)
         dist = np.where(mm > m.dmax, codes.out_of_range, dist)
         dist = np.where(weak, codes.weak, dist)
         dist = np.where(finite, dist, codes.no_return).astype(np.int64)
         # Intensity only feeds ME/GE; a plausible falloff with range, low for weak returns.
-        inten = np.where(finite & ~weak, 12000.0 / (1.0 + r), 150.0)
+        with np.errstate(divide="ignore"):  # a range of -1 m (noise added by a fault): clipped
+            inten = np.where(finite & ~weak, 12000.0 / (1.0 + r), 150.0)
         inten = np.clip(np.rint(inten), 0, 262143).astype(np.int64)
-        full_d = np.full(m.last_step + 1, codes.unmeasurable, dtype=np.int64)
-        full_i = np.zeros(m.last_step + 1, dtype=np.int64)
-        full_d[self._measurable] = dist
-        full_i[self._measurable] = np.where(dist >= m.dmin, inten, 0)
-        if len(self._cache) > 4:
-            self._cache.pop(next(iter(self._cache)))
-        self._cache[t0] = (full_d, full_i)
-        self.last = (full_d, full_i)
-        return full_d, full_i
+        return dist, np.where(dist >= m.dmin, inten, 0)
 
 
 def cluster(

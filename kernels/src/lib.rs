@@ -1,13 +1,18 @@
-//! Compiled inner loops of the harness, called from Python through a plain C ABI (ctypes).
+//! Compiled inner loops of the harness, called from Python through a plain C ABI (ctypes,
+//! emulators/compiled.py).
 //!
 //! `hil_cast_rays` is `harness/raycast.py`'s `_cast`: the same IEEE operations in the same
 //! order, one beam and one primitive at a time, so every range and material is bit for bit what
 //! the numpy path gives (a test compares both). No transcendental function reaches a result:
 //! `atan2` and `asin` only widen the broadphase's azimuth intervals, which decide which pairs are
 //! tested, never what a test computes.
+//!
+//! `hil_scan_codes` is the rest of a revolution (emulators/scip/scan.py): noise, millimetres,
+//! error codes, intensities.
 
 mod broad;
 mod hits;
+mod scan;
 
 use hits::{Beam, Scene};
 
@@ -19,7 +24,7 @@ pub const NONE: i8 = 2;
 /// The version of this ABI; `harness/kernel.py` refuses a library that answers another.
 #[no_mangle]
 pub extern "C" fn hil_kernels_abi() -> u32 {
-    1
+    2
 }
 
 /// A world as column arrays (harness/world/model.py `WorldArrays`), borrowed from Python.
@@ -87,4 +92,32 @@ pub unsafe extern "C" fn hil_cast_rays(
     let class = std::slice::from_raw_parts_mut(out_class, n);
     let mat = std::slice::from_raw_parts_mut(out_mat, n);
     hits::cast(&scene, &beams, max_range_m, range, class, mat);
+}
+
+/// Distances and intensities of `n` beams (`scan::beam` each) into `out_dist` and `out_inten`.
+///
+/// # Safety
+/// `range_m`, `weak` (0 or 1) and `normal` must be valid for `n` reads, the outputs for `n`.
+#[no_mangle]
+pub unsafe extern "C" fn hil_scan_codes(
+    model: *const scan::ScanModelC,
+    n: usize,
+    range_m: *const f64,
+    weak: *const u8,
+    normal: *const f64,
+    out_dist: *mut i64,
+    out_inten: *mut i64,
+) {
+    if n == 0 {
+        return;
+    }
+    let m = &*model;
+    let r = std::slice::from_raw_parts(range_m, n);
+    let w = std::slice::from_raw_parts(weak, n);
+    let z = std::slice::from_raw_parts(normal, n);
+    let dist = std::slice::from_raw_parts_mut(out_dist, n);
+    let inten = std::slice::from_raw_parts_mut(out_inten, n);
+    for i in 0..n {
+        (dist[i], inten[i]) = scan::beam(m, r[i], w[i] != 0, z[i]);
+    }
 }
