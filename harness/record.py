@@ -140,10 +140,11 @@ class Recorder:
         end_angle: float,
         ranges: list[float],
     ) -> None:
-        msg = LaserScan(frame_id=frame_id, start_angle=start_angle, end_angle=end_angle)
+        # The ranges through the constructor: the same bytes as `extend`, in less time.
+        msg = LaserScan(frame_id=frame_id, start_angle=start_angle, end_angle=end_angle,
+                        ranges=ranges)
         msg.timestamp.FromNanoseconds(ns(t))
         msg.pose.orientation.w = 1.0
-        msg.ranges.extend(ranges)
         self.proto(topic, t, msg)
 
     def pose(self, topic: str, t: float, frame_id: str, xyz: tuple, rpy: tuple) -> None:

@@ -16,8 +16,7 @@ from emulators.pixhawk.vehicle import wrap_pi
 
 def enu_to_ned(v: np.ndarray | tuple[float, float, float]) -> np.ndarray:
     """A position, velocity or acceleration vector, ENU -> NED (the map is its own inverse)."""
-    x, y, z = (float(a) for a in v)
-    return np.array([y, x, -z])
+    return np.array([float(v[1]), float(v[0]), -float(v[2])])
 
 
 ned_to_enu = enu_to_ned
