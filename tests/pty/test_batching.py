@@ -82,3 +82,30 @@ def test_a_batch_ends_where_the_guard_says_someone_would_look():
     plain, _ = _fly(False)
     batched, _ = _fly(True, stop_at=0.1)
     assert batched == plain
+
+
+def _fly_two(batched: bool) -> tuple[list, int]:
+    """The plant's steps and a stream batched together; a scanner-like tick outside the batch."""
+    log: list = []
+    loop = EventLoop(mode="lockstep")
+    steps = _Steps(0.004, log)
+    stream = Periodic(0.01, lambda t: log.append(("stream", t)))
+    loop.add(steps)
+    loop.add(stream)
+    loop.add(Periodic(0.025, lambda t: log.append(("scan", t))))
+    if batched:
+        loop.batch_while_alone((steps, stream), lambda: True)
+    n = 0
+    while loop.clock.now < 0.5:
+        loop.run_once()
+        n += 1
+    return [e for e in log if e[1] < 0.5 - 1e-9], n
+
+
+def test_several_devices_batch_together_and_stop_for_the_others():
+    plain, n_plain = _fly_two(False)
+    batched, n_batched = _fly_two(True)
+    assert batched == plain
+    # One iteration per outsider's tick (plus the first): the steps and the stream between ran
+    # in the batch after it.
+    assert n_batched <= len([e for e in plain if e[0] == "scan"]) + 2 < n_plain
