@@ -36,10 +36,15 @@ pytestmark = [pytest.mark.e2e, pytest.mark.skipif(not ORTHONAV.exists(), reason=
 
 @pytest.fixture(scope="module")
 def battery(tmp_path_factory):
-    """(the CLI's result, the directory of its runs)."""
+    """(the CLI's result, or None if it never ended, the directory of its runs). Every run has its
+    own time limit, so the timeout only catches a hang; each check below then still reports on
+    the runs that were written."""
     out = tmp_path_factory.mktemp("pf")
-    r = subprocess.run([sys.executable, "-m", "harness.cli", "preflight", "--out", str(out)],
-                       capture_output=True, text=True, timeout=1200)
+    try:
+        r = subprocess.run([sys.executable, "-m", "harness.cli", "preflight", "--out", str(out)],
+                           capture_output=True, text=True, timeout=3600)
+    except subprocess.TimeoutExpired:
+        return None, out
     print(r.stdout)
     return r, out
 
@@ -53,6 +58,7 @@ def run_dir(battery, scenario: str | Path, seed: int | None = None) -> Path:
 
 def test_the_acceptance_battery_passes_with_the_reference_navigator(battery):
     r, _ = battery
+    assert r is not None, "hil preflight did not end within the hour"
     assert r.returncode == 0, r.stdout + r.stderr
     assert "preflight: PASS" in r.stdout
 
