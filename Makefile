@@ -57,7 +57,7 @@ test: lint test-nav test-py
 
 # The same Python suite with every core kept busy, as on a shared CI machine.
 test-load: venv nav
-	$(PY) tools/load.py -- $(PY) -m pytest -q -n auto --dist loadfile
+	HIL_KERNEL=require $(PY) tools/load.py -- $(PY) -m pytest -q -n auto --dist loadfile
 
 # The main job: fly the office loop with the reference navigator in lockstep, print the verdict
 # and the paths of the report, the PNG and the MCAP recording.
