@@ -175,7 +175,6 @@ class Rig:
         # (or fault) events run in one iteration while the session would see nothing to act on
         # (see `_unobserved`); their bytes go out together before the next scan.
         self._mission_done_seen = False
-        self._beam_angles: dict[int, tuple[np.ndarray, np.ndarray]] = {}
         self.loop.batch_while_alone((self.vehicle, self.stub, sampler), self._unobserved)
         self._record_world()
         self.emitter = pace(self.loop, self.paced_ports) if self._pace else None  # last: a thread
@@ -233,14 +232,10 @@ class Rig:
             return None
         dist = last[0].astype(float)
         m = dev.model
-        got = self._beam_angles.get(id(dev))
-        if got is None or len(got[0]) != len(dist):
-            steps = np.arange(len(dist))
-            keep = (steps >= m.amin) & (steps <= m.amax)
-            got = (keep, (steps[keep] - m.afrt) * (2 * math.pi / m.ares))
-            self._beam_angles[id(dev)] = got  # the same every revolution
-        keep, ang = got
+        steps = np.arange(len(dist))
+        keep = (steps >= m.amin) & (steps <= m.amax)
         r = np.where(dist[keep] >= m.dmin, dist[keep] / 1000.0, np.inf)
+        ang = (steps[keep] - m.afrt) * (2 * math.pi / m.ares)
         return r, ang
 
     def _on_scan_h(self, dev: ScipDevice, now: float) -> None:
