@@ -166,12 +166,7 @@ class Rig:
         # navigator has settled (added after the batch: its flush has written by then).
         self._gaps = GapHolds(self.loop, self.lidar_h, ptys, stall_timeout_s,
                               lambda t, text: self.rec.log(t, "harness", text))
-        # The plant's steps between other events run in one iteration while the session would
-        # see nothing to act on (see `_unobserved`).
-        self._mission_done_seen = False
-        self.loop.batch_while_alone(self.vehicle, self._unobserved)
-        self.lidar_h_path = str(self.lidar_h.port.path)
-        self.lidar_v_path = str(self.lidar_v.port.path)
+        self.lidar_h_path, self.lidar_v_path = str(self.lidar_h.port.path), str(self.lidar_v.port.path)
         targets = FaultTargets(
             scanners={"lidar_h": ScannerTarget(self.lidar_h.faults, self.view_h),
                       "lidar_v": ScannerTarget(self.lidar_v.faults, self.view_v)},
@@ -180,7 +175,13 @@ class Rig:
         self.faults = FaultSchedule(sc.faults, targets, lambda t, e: self.rec.json(FAULTS, t, e),
                                     str(sc.path))
         self.loop.add(self.faults)
-        self.loop.add(Periodic(1.0 / TRUTH_RATE_HZ, self._sample))
+        sampler = Periodic(1.0 / TRUTH_RATE_HZ, self._sample)
+        self.loop.add(sampler)
+        # The plant's steps, the autopilot's streams and the truth samples between two scanner
+        # (or fault) events run in one iteration while the session would see nothing to act on
+        # (see `_unobserved`); their bytes go out together before the next scan.
+        self._mission_done_seen = False
+        self.loop.batch_while_alone((self.vehicle, self.stub, sampler), self._unobserved)
         self._record_world()
         self.emitter = pace(self.loop, self.paced_ports) if self._pace else None  # last: a thread
 
@@ -329,13 +330,15 @@ class Rig:
     def _unobserved(self) -> bool:
         """Whether the session, between two iterations, would do nothing now: the run has not
         ended, the mission is not done (nor ever was: the exit grace counts from then) and the
-        devices need no hold. Only then may the loop run the plant's next step at once."""
+        devices need no hold, nor the scanner is silent (each autopilot message then its own
+        iteration, for the gap holds). Only then may the loop run the plant's next step at once."""
         if self._mission_done_seen:
             return False
         if self.mission_done():
             self._mission_done_seen = True
             return False
-        return self.ended(self.clock.now) is None and self._gate.ready()
+        now = self.clock.now
+        return self.ended(now) is None and self._gate.ready() and not self._gaps.silent(now)
 
     def navigator_connected(self) -> bool:
         return self._gate.navigator_connected()
