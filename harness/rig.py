@@ -40,8 +40,7 @@ TRUTH_RATE_HZ = 50.0
 # The commands by which a navigator flies (an estimate-only run's navigator must send none).
 FLIGHT_COMMANDS = frozenset({mavlink.MAV_CMD_DO_SET_MODE, mavlink.MAV_CMD_COMPONENT_ARM_DISARM,
                              mavlink.MAV_CMD_NAV_TAKEOFF, mavlink.MAV_CMD_NAV_LAND})
-# Landing on the floor faster than this is a crash, slower is a landing.
-CRASH_SINK_MPS = 1.5
+CRASH_SINK_MPS = 1.5  # landing on the floor faster than this is a crash, slower a landing
 # After the first contact the plant alone runs on this long (motors cut, as after a crash) to
 # measure how deep the vehicle's momentum carries it into what it hit.
 CRASH_SETTLE_S = 0.3
