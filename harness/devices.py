@@ -15,7 +15,7 @@ from pathlib import Path
 
 from emulators.loop import EventLoop, SimClock
 from emulators.pixhawk.stub import PixhawkStub
-from emulators.scip.device import ScanHook, ScipDevice
+from emulators.scip.device import Revolutions, ScanHook, ScipDevice
 from emulators.scip.models import ScannerModel
 from emulators.scip.room import RangeSource
 from emulators.transports import attach, parse_link
@@ -32,6 +32,7 @@ class ScannerSpec:
     on_scan_written: ScanHook | None = None
     seed: int = 0
     timer_start_ms: int = 0  # its millisecond timer at power-up (scenario [devices.*])
+    revolutions: Revolutions | None = None  # a recording's spacing of scans (emulators/scip/device.py)
 
 
 def scanner_pair(loop: EventLoop, clock: SimClock, link_dir: Path, h: ScannerSpec, v: ScannerSpec,
@@ -47,7 +48,7 @@ def scanner_pair(loop: EventLoop, clock: SimClock, link_dir: Path, h: ScannerSpe
         path = Path(where.target) if where is not None and on_pty and where.target else link_dir / LINK_FILES[name]
         devs[name] = ScipDevice(spec.model, clock, link=path if on_pty else None, source=spec.source,
                                 seed=spec.seed, on_scan_written=spec.on_scan_written, instant=instant,
-                                time_offset_ms=spec.timer_start_ms)
+                                time_offset_ms=spec.timer_start_ms, revolutions=spec.revolutions)
         if not on_pty:
             attach(devs[name], str(link))
     loop.add(devs["lidar_v"])

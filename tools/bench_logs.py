@@ -4,8 +4,8 @@ only: no odometry, no IMU, the autopilot says it has no gyro) into every navigat
 The logs: the development log where the shared data beside the checkout holds it (a public
 office log, not shipped with the project), and logs generated here every time from the
 simulated room of the log tests (`tests/logs/log_recordings.py`): as a UTM-30LX at 10 Hz
-(ROBOTLASER1 lines) and as a 180-degree, 361-beam SICK at 4 Hz (FLASER lines, the public logs'
-form). Figures per log and
+(ROBOTLASER1 lines, CARMEN's Hokuyo laser type: one revolution per scan) and as a 180-degree,
+361-beam SICK at 4 Hz (FLASER lines, the public logs' form; each scan one 75 Hz revolution). Figures per log and
 navigator: ATE RMSE and heading max after origin alignment, the relative error over 1 m of path
 (mean translation and rotation; frame-free), and the per-scan cost each navigator reports.
 
@@ -50,7 +50,8 @@ def generated_logs(tmp: Path) -> list[BenchLog]:
     """The simulated room as a UTM-30LX at 10 Hz and as a 361-beam SICK at 4 Hz, written to `tmp`."""
     utm = rec.write_carmen(rec.simulate(), tmp / "room-utm30lx-10hz.log")
     sick = rec.write_flaser(rec.simulate(rate_hz=4.0, angle_min=-math.pi / 2, angle_inc=math.pi / 360,
-                                         beams=361), tmp / "room-sick361-4hz.log")
+                                         beams=361, sweep_s=rec.SICK_SWEEP_S),
+                            tmp / "room-sick361-4hz.log")
     return [BenchLog("room, UTM-30LX 10 Hz (generated)", utm),
             BenchLog("room, SICK 361 beams 4 Hz (generated)", sick)]
 

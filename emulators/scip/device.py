@@ -27,6 +27,10 @@ MAX_LINE = 512  # a command line longer than this is cut (no real command comes 
 TM_REPLY_S = 0.001  # in time-adjust mode replies come in about 1 ms (docs/SCIP.md 5)
 
 ScanHook = Callable[["ScipDevice", float], None]
+# Revolutions from the n-th scan a stream takes (0 first, counted over the device's life) to the
+# next it takes. None: the MD interval field's skip + 1 (docs/SCIP.md 2.12). A replay of a
+# recording gives the logger's spacing instead: it kept one revolution in many, unevenly.
+Revolutions = Callable[[int], int]
 
 
 @dataclass
@@ -64,6 +68,7 @@ class ScipDevice:
         out_limit: int = 65536,
         baud: int | None = None,
         sink: Callable[[bytes, float], None] | None = None,
+        revolutions: Revolutions | None = None,
     ) -> None:
         self.model = model_named(model) if isinstance(model, str) else model
         self.clock = clock
@@ -82,6 +87,8 @@ class ScipDevice:
         )
         self.faults = Faults(self, seed)
         self.scans_sent = 0
+        self.revolutions = revolutions
+        self.stream_scans = 0  # scans streams have taken (sent, dropped or lost)
         self.last_scan_intact = True
         self.scans_dropped = 0
         self.commands_served = 0
@@ -188,7 +195,9 @@ class ScipDevice:
             self.stream = None
             self.laser_on = False  # off again after `count` scans (docs/SCIP.md 2.12)
         else:
-            s.next_t0 = t0 + (s.skip + 1) * self.period_s
+            revs = s.skip + 1 if self.revolutions is None else max(1, self.revolutions(self.stream_scans))
+            s.next_t0 = t0 + revs * self.period_s
+        self.stream_scans += 1
         if now < self.stalled_until:
             self.scans_dropped += 1  # stalled: the scan is lost, the count still runs down
             return

@@ -37,13 +37,19 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     rl.add_argument("--sensors", choices=["all", "laser-only"], default="all",
                     help="'all' (default): the log's IMU or wheel odometry drives the autopilot's attitude and gyro; "
                          "'laser-only' withholds them (the autopilot then says it has no gyro)")
+    rl.add_argument("--sweep-s", type=float, metavar="SECONDS",
+                    help="one revolution of the scanner that took the log, in seconds (default: what the "
+                         "log says: a LaserScan's time_increment or scan_time, CARMEN's laser type, else a "
+                         "SICK LMS's 1/75 s for CARMEN and the scan period otherwise); the emulated "
+                         "scanner declares it (PP SCAN) and still sends scans at the log's times")
     rl.set_defaults(fn=main)
 
 
 def replay_log(path: Path, nav: str | None, out: Path | None, topic: str | None, fmt: str | None,
                max_ate: float = 0.5, alpha_deg: float | None = None,
                stall_timeout_s: float | None = None, timestamps: list[str] | None = None,
-               start: str | None = None, end: str | None = None, sensors: str = "all") -> int:
+               start: str | None = None, end: str | None = None, sensors: str = "all",
+               sweep_s: float | None = None) -> int:
     """Replay `path` into the navigator; print the report; the exit status."""
     from harness.logreplay import run as logrun
     from harness.logreplay.options import ReplayOptions, parse_bound, parse_timestamps
@@ -55,7 +61,7 @@ def replay_log(path: Path, nav: str | None, out: Path | None, topic: str | None,
         opts = ReplayOptions(max_ate_m=max_ate, alpha_deg=alpha_deg,
                              scan_order_hz=parse_timestamps(timestamps),
                              start=parse_bound("--start", start), end=parse_bound("--end", end),
-                             sensors=sensors, **({} if stall_timeout_s is None
+                             sensors=sensors, sweep_s=sweep_s, **({} if stall_timeout_s is None
                                                  else {"stall_timeout_s": stall_timeout_s})).check()
         log, pp = logrun.load(path, fmt, topic, opts)
     except (UsageError, LogError) as e:
@@ -76,4 +82,4 @@ def main(args: argparse.Namespace) -> int:
     return replay_log(Path(args.log), nav=args.nav, out=Path(args.out) if args.out else None,
                       topic=args.topic, fmt=args.format, max_ate=args.max_ate, alpha_deg=args.alpha,
                       timestamps=args.timestamps, start=args.start, end=args.end,
-                      sensors=args.sensors)
+                      sensors=args.sensors, sweep_s=args.sweep_s)

@@ -7,9 +7,11 @@ gyro"). Time holds after each scan until the navigator's VISION_POSITION_ESTIMAT
 recorded scan is answered once, whatever this machine's speed. Every link's bytes, the scans and
 the estimates go to the recorder.
 
-An estimate is stamped with the recorded time of the scan it answers moved to the moment the
-sweep passed the scanner's front (the log stamps the first beam or the last, the navigator
-estimates the pose at the front).
+The replayed scanner turns at the recorded sensor's speed (its sweep) and sends one revolution
+per recorded scan at the log's rate (harness/logreplay/scanner.py): scan k about k scan periods
+after the first, to a revolution. An estimate is stamped with the recorded time
+of the scan it answers moved to the moment the sweep passed the scanner's front (the log stamps
+the first beam or the end of the revolution, the navigator estimates the pose at the front).
 """
 
 from __future__ import annotations
@@ -25,7 +27,7 @@ from emulators.pixhawk.vehicle import Vehicle, VehicleState
 from harness.devices import LINK_FILES, DeviceGate, ScannerSpec, scanner_pair
 from harness.frames import MOUNT_V, vpe_to_map
 from harness.logreplay.motion import LogMotion
-from harness.logreplay.scanner import LogSource, scanner_model
+from harness.logreplay.scanner import LogSource, ScanSchedule, scanner_model
 from harness.logs import LaserLog
 from harness.raycast import ScannerView
 from harness.record import ESTIMATE, Recorder
@@ -51,11 +53,12 @@ class LogBench:
         self.clock = SimClock()
         self.loop = EventLoop(self.clock, mode="lockstep", read_only_while_held=True)
         self.model = scanner_model(log)
+        self.schedule = ScanSchedule(log)
         self.source = LogSource(log)
         self.est_rows: dict[int, tuple[float, float, float, float, float]] = {}
         self._scan_k: int | None = None
         self._answers = 0
-        self.motion = LogMotion(log, 60.0 / self.model.scan_rpm) if sensors else None
+        self.motion = LogMotion(log, self.schedule.times()) if sensors else None
         self.has_gyro = self.motion is not None and self.motion.has_gyro
         self.vehicle = Vehicle(start=(0.0, 0.0, 0.0, 0.0))
         self.vehicle.on_step = self._on_step
@@ -68,7 +71,8 @@ class LogBench:
         self.stub.attach(self.loop)
         floor = ScannerView.fixed(FLOOR_WORLD, MOUNT_V, (0.0, 0.0, FLOOR_HEIGHT_M, 0.0, 0.0, 0.0))
         self.lidar_h, self.lidar_v = scanner_pair(
-            self.loop, self.clock, link_dir, ScannerSpec(self.model, self.source, self._on_scan),
+            self.loop, self.clock, link_dir, ScannerSpec(self.model, self.source, self._on_scan,
+                                                 revolutions=self.schedule.revolutions),
             ScannerSpec("URG-04LX", floor), instant=True)
         if self.rec is not None:
             rec = self.rec
@@ -77,10 +81,10 @@ class LogBench:
         self.scan_sim_t: dict[int, float] = {}  # scan index -> simulated time it was written
         self.mavlink_path = self.stub.links[0].link.path
         self._gate = DeviceGate(self.loop, self.lidar_h, self.lidar_v, self.stub, stall_timeout_s * 4)
-        m, period = self.model, log.period_s()
-        front = m.afrt / m.ares * period  # after the sweep's step 0
-        self.front_delay_s = (front - m.amin / m.ares * period if log.stamp == "first"
-                              else front - period)
+        m, sweep = self.model, self.model.period_s  # one revolution: the sweep, not the log's period
+        front = m.afrt / m.ares * sweep  # after the sweep's step 0
+        self.front_delay_s = (front - m.amin / m.ares * sweep if log.stamp == "first"
+                              else front - sweep)
 
     def link_values(self) -> dict[str, str]:
         return {"lidar_h": str(self.lidar_h.port.path), "lidar_v": str(self.lidar_v.port.path),

@@ -111,6 +111,8 @@ def report_text(d: dict) -> str:
              f"- scans: {d['scans']} on {d['scan_topic']} at {d['rate_hz']:.2f} Hz, "
              f"answered {d['answered']} ({d['end_reason']})",
              "- emulated PP: " + " ".join(f"{k}={v}" for k, v in d["pp"].items() if k != "MODL"),
+             f"- sweep (one revolution, as declared): {d['sweep_s'] * 1000:.2f} ms, from "
+             f"{d['sweep_source']}",
              f"- navigator: {d['navigator']}",
              f"- gyro: {d['gyro']}"]
     if d.get("cost_median_ms") is not None:

@@ -1,9 +1,10 @@
 """The log's other sensors as the stub's attitude and gyro: roll and pitch from the IMU's
 orientation, the yaw rate from the IMU's angular velocity or the odometry's heading change.
 
-The replayed scanner measures recorded scan k as its k-th revolution, at the emulated rate, so
-simulated time runs at the scans, not at the log's clock: between written scans j-1 and j the
-gyro reports the log's heading change between those two scans over one emulated period, so a
+The replayed scanner writes recorded scan k at its replayed time (about k log periods after the
+first, to one revolution of the emulated motor: harness/logreplay/scanner.py), so simulated time
+runs at the scans, not at the log's clock: between written scans j-1 and j the gyro reports the
+log's heading change between those two scans over the replayed time between them, and a
 navigator that integrates it between scans predicts the heading the next scan shows.
 """
 
@@ -19,8 +20,9 @@ from harness.logs import LaserLog
 class LogMotion:
     """Heading change and attitude of the log, per scan."""
 
-    def __init__(self, log: LaserLog, period_s: float) -> None:
-        self.period_s = period_s
+    def __init__(self, log: LaserLog, replayed_t: np.ndarray) -> None:
+        # Scan k's replayed time (seconds, any origin): the gyro's rates are over these.
+        self.replayed_t = np.asarray(replayed_t, dtype=float)
         t = np.array([s.t for s in log.scans])
         self.source = ""
         yaw = None
@@ -45,7 +47,8 @@ class LogMotion:
         """The rate (rad/s, CCW) during the revolution that measures scan j."""
         if self._yaw is None or not 1 <= j < len(self._yaw):
             return 0.0 if self._yaw is not None else math.nan
-        return float(self._yaw[j] - self._yaw[j - 1]) / self.period_s
+        dt = float(self.replayed_t[j] - self.replayed_t[j - 1])
+        return float(self._yaw[j] - self._yaw[j - 1]) / dt if dt > 0 else 0.0
 
     def attitude(self, j: int) -> tuple[float, float]:
         """Roll and pitch (rad) at scan j (the last one past the end)."""

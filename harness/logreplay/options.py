@@ -11,6 +11,8 @@ from harness.logs import Bound
 
 DEFAULT_MAX_ATE_M = 0.5
 SENSORS = ("all", "laser-only")
+# --sweep-s bounds: SCAN is a whole number of rpm, at least 1; 60000 rpm is far beyond any scanner.
+MIN_SWEEP_S, MAX_SWEEP_S = 0.001, 60.0
 
 
 @dataclass(frozen=True)
@@ -21,6 +23,7 @@ class ReplayOptions:
     start: Bound | None = None
     end: Bound | None = None
     sensors: str = "all"  # "laser-only" withholds odometry and IMU
+    sweep_s: float | None = None  # --sweep-s: one revolution of the recorded sensor; None: the log's
     stall_timeout_s: float = 5.0
 
     def check(self) -> ReplayOptions:
@@ -35,6 +38,10 @@ class ReplayOptions:
                              "(0, 1000] Hz")
         if self.sensors not in SENSORS:
             raise UsageError(f"--sensors {self.sensors!r}: expected one of {', '.join(SENSORS)}")
+        if self.sweep_s is not None and not (
+                math.isfinite(self.sweep_s) and MIN_SWEEP_S <= self.sweep_s <= MAX_SWEEP_S):
+            raise UsageError(f"--sweep-s {self.sweep_s:g}: one revolution of the scanner must take "
+                             f"{MIN_SWEEP_S:g} to {MAX_SWEEP_S:g} seconds")
         if not (math.isfinite(self.stall_timeout_s) and self.stall_timeout_s > 0):
             raise UsageError(f"stall timeout {self.stall_timeout_s:g} s: must be positive")
         s, e = self.start, self.end

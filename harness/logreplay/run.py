@@ -16,7 +16,7 @@ from harness.fixtures import DEFAULT_NAV_LOCALIZE, REPO
 from harness.logreplay import files, quality
 from harness.logreplay.bench import LogBench
 from harness.logreplay.options import ReplayOptions
-from harness.logreplay.scanner import pp_table
+from harness.logreplay.scanner import pp_table, settle_sweep, sweep_s
 from harness.logreplay.score import reference_trajectory, score
 from harness.logs import LaserLog, read_log
 from harness.record import VERDICT, Recorder
@@ -66,11 +66,12 @@ class LogRun:
 
 def load(path: Path, fmt: str | None, topic: str | None,
          opts: ReplayOptions = DEFAULTS) -> tuple[LaserLog, dict[str, str]]:
-    """The log (in scan order and cut to --start/--end when asked) and the PP table of its
-    scanner; raises LogError with the reason."""
+    """The log (in scan order and cut to --start/--end when asked, its sweep settled) and the PP
+    table of its scanner; raises LogError (or UsageError for --sweep-s) with the reason."""
     log = read_log(path, fmt, topic, scan_order_hz=opts.scan_order_hz)
     if opts.start is not None or opts.end is not None:
         log.window(opts.start, opts.end)
+    settle_sweep(log, opts.sweep_s)
     return log, pp_table(log)
 
 
@@ -144,7 +145,8 @@ def _conclude(log: LaserLog, pp: dict[str, str], path: Path, out: Path, bench: L
         "odometry_topic": log.odometry_topic or None, "imu_topic": log.imu_topic or None,
         "sensors": opts.sensors, "gyro": gyro,
         "scans": len(log), "answered": answered, "end_reason": end.text, "ran": ran,
-        "rate_hz": rate_hz, "alpha_deg": alpha_deg, "pp": pp, "max_ate_m": opts.max_ate_m,
+        "rate_hz": rate_hz, "sweep_s": sweep_s(log), "sweep_source": log.sweep_source,
+        "alpha_deg": alpha_deg, "pp": pp, "max_ate_m": opts.max_ate_m,
         "nav_exit": nav_exit, "stalls": bench.loop.stats.stalls if bench is not None else 0,
         "notes": list(log.notes),
         "timestamps": ("recorded" if opts.scan_order_hz is None

@@ -15,6 +15,12 @@ is no reference, so a raw log replays but its score says little. Which laser to 
 names a line keyword (FLASER, ROBOTLASER1, ...); by default ROBOTLASERn (it carries the beam
 geometry), else FLASER, else RAWLASERn, whichever comes first in the file. ODOM lines are the
 wheel odometry (lines stamped 0, which some loggers write between real ones, are dropped).
+
+No CARMEN line gives the sweep's duration. The sensor is taken from the laser type of a
+ROBOTLASERn or RAWLASERn line (CARMEN's SICK_LMS = 0, SICK_PLS = 1, HOKUYO_URG = 2,
+SIMULATED_LASER = 3), and for FLASER lines, which have no type, and any type without a known
+speed, it is CARMEN's usual scanner: a SICK LMS 2xx, whose mirror turns at 75 Hz whatever rate
+the logger kept its scans at.
 """
 
 from __future__ import annotations
@@ -35,6 +41,11 @@ FLASER_MAX_M = 81.9
 # Fields after the readings of a ROBOTLASER line: laser pose 3, robot pose 3, tv rv 2, safety
 # distances and turn axis 3, timestamp hostname logger_timestamp 3.
 ROBOTLASER_TAIL = 14
+# One mirror revolution of a SICK LMS 2xx (75 Hz) and of a Hokuyo URG-04LX (600 rpm).
+SICK_LMS_SWEEP_S = 1.0 / 75.0
+URG_SWEEP_S = 0.1
+# Laser type -> (sensor, sweep); other types are taken as the SICK LMS.
+LASER_TYPES = {0: ("SICK LMS", SICK_LMS_SWEEP_S), 2: ("Hokuyo URG", URG_SWEEP_S)}
 
 
 def _flaser_increment(n: int) -> float:
@@ -47,6 +58,7 @@ class _Line:
 
     def __init__(self, path: Path, lineno: int, words: list[str]) -> None:
         self.path, self.lineno, self.words, self.i = path, lineno, words, 1
+        self.laser_type: str | None = None  # the type field of a ROBOTLASERn/RAWLASERn line
 
     def fail(self, what: str) -> LogError:
         return LogError(f"{self.path}:{self.lineno}: {self.words[0]}: {what}")
@@ -108,7 +120,8 @@ def _flaser(ln: _Line) -> tuple[Scan, tuple[float, float, float] | None]:
 
 
 def _laser_head(ln: _Line) -> tuple[float, float, float, np.ndarray]:
-    ln.take("the laser type")
+    (kind,) = ln.take("the laser type")
+    ln.laser_type = kind
     start, _fov, res, max_range = ln.floats("start_angle fov resolution max_range", 4)
     ln.floats("accuracy and remission mode", 2)
     n = ln.count("the number of readings")
@@ -164,6 +177,21 @@ def _parse(ln: _Line) -> tuple[Scan, tuple[float, float, float] | None]:
     return _rawlaser(ln)
 
 
+def sweep_of_type(keyword: str, kind: str | None) -> tuple[float, str]:
+    """The sweep of the sensor a CARMEN laser line stands for, and why (see the module text)."""
+    if kind is None:
+        return SICK_LMS_SWEEP_S, f"{keyword} has no sensor fields: a SICK LMS at 75 Hz assumed"
+    try:
+        code = int(float(kind))
+    except ValueError:
+        code = -1
+    if code in LASER_TYPES:
+        name, sweep = LASER_TYPES[code]
+        return sweep, f"{keyword} laser type {kind} ({name}, {1.0 / sweep:g} Hz)"
+    return SICK_LMS_SWEEP_S, (f"{keyword} laser type {kind} of no known speed: a SICK LMS at "
+                              "75 Hz assumed")
+
+
 def read_carmen(path: Path, topic: str | None = None) -> LaserLog:
     """Read one laser's lines (the keyword `topic`, or the default above) of a CARMEN log."""
     try:
@@ -194,12 +222,16 @@ def read_carmen(path: Path, topic: str | None = None) -> LaserLog:
                                              lines[k][0][0]))
         keyword = order[0]
     scans, poses = [], []
+    kind: str | None = None
     for lineno, words in lines[keyword]:
-        scan, pose = _parse(_Line(path, lineno, words))
+        ln = _Line(path, lineno, words)
+        scan, pose = _parse(ln)
+        kind = kind if kind is not None else ln.laser_type
         scans.append(scan)
         if pose is not None:
             poses.append((scan.t, *pose))
     log = LaserLog(path, scans, scan_topic=keyword)
+    log.sweep_s, log.sweep_source = sweep_of_type(keyword, kind)
     o = np.asarray([r for r in odom if r[0] > 0], dtype=float).reshape(-1, 4)
     if len(o) >= 2:
         log.odometry, log.odometry_topic = o, "ODOM lines"

@@ -26,6 +26,10 @@ class Scan:
     range_min: float
     range_max: float
     ranges: np.ndarray
+    # One revolution of the sensor, when the message says it (a LaserScan's time_increment or
+    # scan_time), and which field said it.
+    sweep_s: float | None = None
+    sweep_from: str = ""
 
     @property
     def angle_max(self) -> float:
@@ -36,7 +40,7 @@ class Scan:
         if self.angle_increment >= 0:
             return self
         return Scan(self.t, self.angle_max, -self.angle_increment, self.range_min,
-                    self.range_max, self.ranges[::-1].copy())
+                    self.range_max, self.ranges[::-1].copy(), self.sweep_s, self.sweep_from)
 
     def valid_ranges(self) -> np.ndarray:
         """Ranges with every kind of no-return (inf, nan, 0, outside range_min..range_max) as inf."""
@@ -67,6 +71,11 @@ class LaserLog:
     # IMU (N, 4): t, roll, pitch (nan where the IMU gives no orientation), yaw rate (rad/s, CCW).
     imu: np.ndarray | None = None
     imu_topic: str = ""
+    # One revolution of the sensor that took the scans (its sweep, not the time between logged
+    # scans: a logger may keep one revolution in many) when the log says it or its format implies
+    # a known sensor, and what said it; None: the log says nothing (harness/logreplay/scanner.py).
+    sweep_s: float | None = None
+    sweep_source: str = ""
 
     def __len__(self) -> int:
         return len(self.scans)
@@ -103,6 +112,11 @@ class LaserLog:
                 raise LogError(f"{self.source}: scan {i} at t={s.t:.6f} changes the beam geometry")
         if not first.angle_increment > 0 or not math.isfinite(first.angle_increment):
             raise LogError(f"{self.source}: angle increment {first.angle_increment!r} is not usable")
+        if self.sweep_s is None:
+            said = [s for s in self.scans if s.sweep_s is not None and s.sweep_s > 0]
+            if said:
+                self.sweep_s = float(np.median([s.sweep_s for s in said]))
+                self.sweep_source = said[0].sweep_from
         self.poses = _time_ordered(self.poses)
         self.odometry = _time_ordered(self.odometry)
         self.imu = _time_ordered(self.imu)

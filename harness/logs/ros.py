@@ -38,8 +38,23 @@ def stamp_s(header: object, fallback_ns: int) -> float:
     return t if t > 0 else fallback_ns * 1e-9
 
 
+def scan_sweep(msg: object) -> tuple[float | None, str]:
+    """One revolution of the sensor as a LaserScan says it: time_increment (between beams) times
+    the beams in a revolution, else scan_time (the driver's time between scans, its motor's
+    period however the log was thinned); (None, "") when both are zero."""
+    inc = abs(float(getattr(msg, "time_increment", 0.0)))
+    step = abs(float(msg.angle_increment))  # type: ignore[attr-defined]
+    if inc > 0 and step > 0 and math.isfinite(inc):
+        return inc * 2 * math.pi / step, "LaserScan time_increment"
+    st = float(getattr(msg, "scan_time", 0.0))
+    if st > 0 and math.isfinite(st):
+        return st, "LaserScan scan_time"
+    return None, ""
+
+
 def scan_from_msg(msg: object, log_ns: int) -> Scan:
     m = msg
+    sweep, said = scan_sweep(m)
     return Scan(
         t=stamp_s(m.header, log_ns),  # type: ignore[attr-defined]
         angle_min=float(m.angle_min),  # type: ignore[attr-defined]
@@ -47,6 +62,8 @@ def scan_from_msg(msg: object, log_ns: int) -> Scan:
         range_min=float(m.range_min),  # type: ignore[attr-defined]
         range_max=float(m.range_max),  # type: ignore[attr-defined]
         ranges=np.asarray(m.ranges, dtype=float).copy(),  # type: ignore[attr-defined]
+        sweep_s=sweep,
+        sweep_from=said,
     )
 
 

@@ -77,20 +77,22 @@ def poses_at(times: np.ndarray) -> np.ndarray:
 
 def simulate(rate_hz: float = RATE_HZ, duration_s: float = DURATION_S,
              angle_min: float = ANGLE_MIN, angle_inc: float = ANGLE_INC,
-             beams: int = BEAMS) -> SimLog:
+             beams: int = BEAMS, sweep_s: float | None = None) -> SimLog:
     """Scans as a real sweep takes them: beam i (step i of a UTM-30LX, AMIN = 0) at i / 1440 of
-    a revolution after the first, so motion bends the scan as it bends a real one. Each scan is
-    stamped with its first beam's time (sensor_msgs/LaserScan's convention) and the reference
-    pose is the one at that time."""
+    a revolution after the first, one revolution taking `sweep_s` (default: the scan period, a
+    scanner sending every revolution), so motion bends the scan as it bends a real one. Each
+    scan is stamped with its first beam's time (sensor_msgs/LaserScan's convention) and the
+    reference pose is the one at that time."""
     world = room()
     angles = angle_min + angle_inc * np.arange(beams)
     period = 1.0 / rate_hz
+    sweep = period if sweep_s is None else sweep_s
     view = ScannerView(world, MOUNT_H, poses_at)
     n = int(round(duration_s * rate_hz)) + 1
     times, ranges, poses = [], [], []
     for k in range(n):
         t = k * period
-        beam_t = t + np.arange(beams) * (angle_inc / (2 * math.pi)) * period
+        beam_t = t + np.arange(beams) * (angle_inc / (2 * math.pi)) * sweep
         r, _weak = view.cast(beam_t, angles)
         r = np.where(r > RANGE_MAX, np.inf, r)
         x, y, yaw = path_pose(t)
@@ -213,7 +215,8 @@ def write_foxglove(sim: SimLog, path: Path) -> Path:
 def write_carmen(sim: SimLog, path: Path, raw: bool = False) -> Path:
     """A corrected CARMEN log: ROBOTLASER1 lines whose laser pose fields are the reference and
     whose robot pose fields are drifting odometry; no-return written as max_range. With `raw`,
-    RAWLASER1 lines instead: scans without any pose."""
+    RAWLASER1 lines instead: scans without any pose. The laser type is CARMEN's HOKUYO_URG (2):
+    a 600 rpm Hokuyo, the sweep of `simulate()` at its default 10 Hz."""
     lines = ["# CARMEN Logfile", "# file format is one of the following:",
              "# ROBOTLASER1 laser_type start_angle field_of_view angular_resolution maximum_range "
              "accuracy remission_mode num_readings [range_readings] num_remissions "
@@ -227,11 +230,11 @@ def write_carmen(sim: SimLog, path: Path, raw: bool = False) -> Path:
         r = np.where(np.isfinite(sim.ranges[k]), sim.ranges[k], RANGE_MAX)
         readings = " ".join(f"{v:.4f}" for v in r)
         if raw:
-            lines.append(f"RAWLASER1 0 {ANGLE_MIN:.9f} {fov:.9f} {ANGLE_INC:.12f} {RANGE_MAX:.1f} "
+            lines.append(f"RAWLASER1 2 {ANGLE_MIN:.9f} {fov:.9f} {ANGLE_INC:.12f} {RANGE_MAX:.1f} "
                          f"0.01 0 {BEAMS} {readings} 0 {t:.6f} simhost {t + 0.001:.6f}")
             continue
         lines.append(
-            f"ROBOTLASER1 0 {ANGLE_MIN:.9f} {fov:.9f} {ANGLE_INC:.12f} {RANGE_MAX:.1f} 0.01 0 "
+            f"ROBOTLASER1 2 {ANGLE_MIN:.9f} {fov:.9f} {ANGLE_INC:.12f} {RANGE_MAX:.1f} 0.01 0 "
             f"{BEAMS} {readings} 0 {x:.6f} {y:.6f} {yaw:.6f} {x + 0.01 * k:.6f} {y:.6f} {yaw:.6f} "
             f"0.0 0.0 0.0 0.0 0.0 {t:.6f} simhost {t + 0.001:.6f}")
         # An odometry line between scans, as loggers write them; the reader skips it.
@@ -240,9 +243,13 @@ def write_carmen(sim: SimLog, path: Path, raw: bool = False) -> Path:
     return path
 
 
+SICK_SWEEP_S = 1.0 / 75.0  # a SICK LMS's mirror turns at 75 Hz, whatever rate a log keeps
+
+
 def simulate_sick() -> SimLog:
-    """The same flight seen by a SICK LMS-like scanner: 181 beams, 1 degree, front half only."""
-    return simulate(angle_min=-math.pi / 2, angle_inc=math.pi / 180, beams=181)
+    """The same flight seen by a SICK LMS-like scanner: 181 beams, 1 degree, front half only,
+    each scan taken in one 75 Hz revolution."""
+    return simulate(angle_min=-math.pi / 2, angle_inc=math.pi / 180, beams=181, sweep_s=SICK_SWEEP_S)
 
 
 def write_flaser(sim: SimLog, path: Path) -> Path:

@@ -156,11 +156,12 @@ def test_the_gyro_reports_the_logs_heading_change_per_emulated_scan(
     from harness.logreplay.motion import LogMotion
 
     for log in (read_log(recordings["carmen"]), read_log(write_imu_bag(sim, tmp_path / "i.bag"))):
-        m = LogMotion(log, period_s=0.05)  # the emulated scanner runs twice as fast as the log
+        # Replayed twice as fast as the log's 10 Hz: the rates are over the replayed times.
+        m = LogMotion(log, np.arange(len(log)) * 0.05)
         assert m.has_gyro
         # During the turn (6 s to 9 s: 30 deg/s), scan j-1 -> j turns 3 degrees in 0.05 s.
         assert m.yaw_rate(75) == pytest.approx(math.radians(3.0) / 0.05, rel=0.02)
         assert m.yaw_rate(20) == pytest.approx(0.0, abs=1e-6)
     rawlog = read_log(write_carmen(sim, tmp_path / "raw.log", raw=True))
     rawlog.odometry = None
-    assert not LogMotion(rawlog, 0.1).has_gyro
+    assert not LogMotion(rawlog, np.arange(len(rawlog)) * 0.1).has_gyro
