@@ -41,7 +41,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                     help="one revolution of the scanner that took the log, in seconds (default: what the "
                          "log says: a LaserScan's time_increment or scan_time, CARMEN's laser type, else a "
                          "SICK LMS's 1/75 s for CARMEN and the scan period otherwise); the emulated "
-                         "scanner declares it (PP SCAN) and still sends scans at the log's times")
+                         "scanner declares it (PP SCAN) and still sends scans at the log's rate")
     rl.set_defaults(fn=main)
 
 

@@ -66,7 +66,7 @@ def settle_sweep(log: LaserLog, stated: float | None = None) -> LaserLog:
 
 
 def pp_table(log: LaserLog) -> dict[str, str]:
-    """The PP table of a device that measures the log's beams at the log's rate."""
+    """The PP table of a device that measures the log's beams with the log's sensor's sweep."""
     s = log.scans[0]
     n = len(s.ranges)
     ares = round(2 * math.pi / s.angle_increment)

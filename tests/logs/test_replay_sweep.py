@@ -1,6 +1,6 @@
 """The replayed scanner declares the sweep of the sensor that took the log (PP SCAN, II SCSP, the
 per-step timing of its scans), not the log's scan period, and still sends the scans at the log's
-times whatever interval the client's MD asks for (harness/logreplay/scanner.py)."""
+rate whatever interval the client's MD asks for (harness/logreplay/scanner.py)."""
 
 from __future__ import annotations
 
