@@ -1,102 +1,231 @@
 """`make mutants`: does the standard acceptance battery catch a broken navigator?
 
-Each `*.patch` here is a realistic bug against `nav/` (made with `git diff`, paths from the
-repository root; its first lines say what it breaks). For each, the navigator is copied to a
-scratch folder, patched and built, and the binary is proved to be the mutant: its hash must
-differ from the reference's and from every other mutant's (a build that hands back a stale
-binary would otherwise score another mutant's symptom). It then flies the whole battery of
-`hil preflight` (fixtures/preflight.toml), never a scenario picked for it. A mutant is caught
-only when a criterion that judges the flight against the truth fails (ATE, heading, height,
-tracking, collision, landing, safety, the navigator's exit or answers), not a deviation from the
-reference's golden: the battery must serve implementations whose goldens do not apply.
+Each `*.patch` here is a realistic bug against `nav/` (made with `diff -u`, paths from the
+repository root; its first line says what it breaks). For each, the navigator is copied to a
+scratch folder, patched, built in a target directory of its own (seeded with the reference's
+compiled dependencies, never with anything of the navigator's own crate) and its `cargo test`
+run. The binary is then proved to be the mutant: its hash must differ from the reference's and
+from every other mutant's (a build that handed back a stale binary would otherwise score another
+mutant's symptom). It then flies the battery of `hil preflight` (fixtures/preflight.toml) in the
+battery's order, never a scenario picked for it. A mutant is caught only when a criterion that
+judges the flight against the truth fails (ATE, heading, height, tracking, collision, landing,
+safety, the navigator's exit or answers), not a deviation from the reference's golden: the
+battery must serve implementations whose goldens do not apply. `cargo test` is reported beside
+it, and does not count as a catch.
 
-`python tests/mutants/run.py [NAME ...] [-j N]` prints the score table (also written to
-runs/mutants.md) and exits non-zero if any mutant survives.
+By default a mutant's battery stops at its first catch (the runs already flying finish);
+`--whole-battery` flies every run and counts how many caught it.
+
+`python tests/mutants/run.py [NAME ...] [-j N] [--whole-battery] [--no-cargo-test]` prints the score table (also
+written to runs/mutants.md) and exits non-zero if any mutant survives.
 """
 
 from __future__ import annotations
 
 import argparse
 import hashlib
+import multiprocessing as mp
 import os
+import re
 import shutil
 import subprocess
 import sys
 import tempfile
+import time
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from dataclasses import dataclass
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(REPO))
 
-from harness.fixtures import DEFAULT_NAV, ORTHONAV  # noqa: E402
-from harness.pool import default_jobs  # noqa: E402
-from harness.preflight import run_battery  # noqa: E402
+from harness.fixtures import DEFAULT_NAV, ORTHONAV, find_scenario  # noqa: E402
+from harness.pool import Flight, default_jobs, summarize  # noqa: E402
+from harness.preflight import DEFAULT_BATTERY, load_battery  # noqa: E402
+from harness.run import RunOptions, run_scenario  # noqa: E402
+from harness.scenario import Scenario  # noqa: E402
+
+REFERENCE_BUILD = REPO / "nav" / "target" / "release"
+# What of the reference's build a mutant's target directory starts from: the compiled
+# dependencies (the crates.io ones take minutes to build), nothing of orthonav itself.
+SEEDED = ("deps", "build", ".fingerprint")
+OWN_CRATE = re.compile(r"orthonav|paper_mod")
+
+
+@dataclass
+class Score:
+    name: str
+    digest: str
+    cargo_test: str
+    caught: Flight | None
+    failed: list[tuple[str, str]]
+    flown: int
+    catches: int
+    total: int
+    wall_s: float
 
 
 def sha256(path: Path) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
-def build(patch: Path, scratch: Path, target: Path) -> Path:
+def seed_target(target: Path) -> None:
+    """The reference's compiled dependencies into a fresh target directory."""
+    if not REFERENCE_BUILD.is_dir():
+        return  # a full build then
+
+    def skip(folder: str, names: list[str]) -> list[str]:
+        if Path(folder) == REFERENCE_BUILD:
+            return [n for n in names if n not in SEEDED]
+        return [n for n in names if OWN_CRATE.search(n)]
+
+    shutil.copytree(REFERENCE_BUILD, target / "release", ignore=skip, symlinks=True)
+
+
+def cargo(args: list[str], crate: Path, target: Path) -> subprocess.CompletedProcess:
+    env = {**os.environ, "CARGO_TARGET_DIR": str(target)}
+    return subprocess.run(["cargo", *args, "--release", "--locked"], cwd=crate, env=env,
+                          capture_output=True, text=True)
+
+
+def build(patch: Path, scratch: Path, target: Path, tests: bool) -> tuple[Path, str]:
+    """The mutant's binary, and what its `cargo test` said (unless `tests` is false)."""
     shutil.copytree(REPO / "nav", scratch / "nav", ignore=shutil.ignore_patterns("target"))
+    # The crate's tests read the SCIP exchange vectors from the repository.
+    shutil.copytree(REPO / "tests" / "vectors", scratch / "tests" / "vectors")
     r = subprocess.run(["patch", "-p1", "-s", "-d", str(scratch), "-i", str(patch)], capture_output=True, text=True)
     if r.returncode != 0:
         raise SystemExit(f"{patch.name}: does not apply to nav/: {r.stdout}{r.stderr}")
-    env = {**os.environ, "CARGO_TARGET_DIR": str(target)}
-    r = subprocess.run(["cargo", "build", "--release", "--locked", "--bin", "orthonav"], cwd=scratch / "nav",
-                       env=env, capture_output=True, text=True)
+    seed_target(target)
+    r = cargo(["build", "--bin", "orthonav"], scratch / "nav", target)
     if r.returncode != 0:
         raise SystemExit(f"{patch.name}: does not build:\n{r.stderr[-3000:]}")
     exe = scratch / "orthonav"
     shutil.copy2(target / "release" / "orthonav", exe)
-    return exe
+    said = test_summary(cargo(["test", "--no-fail-fast"], scratch / "nav", target)) if tests else "not run"
+    shutil.rmtree(target)  # a gigabyte each; the binary is kept
+    return exe, said
+
+
+def test_summary(r: subprocess.CompletedProcess) -> str:
+    """'pass', 'N failed (first names)' or why the tests did not build."""
+    if r.returncode == 0:
+        return "pass"
+    failed = re.findall(r"^test (\S+) \.\.\. FAILED$", r.stdout, re.M)
+    if not failed:
+        return "tests do not build" if "error[" in r.stderr else f"exit {r.returncode}"
+    return f"{len(failed)} failed ({', '.join(failed[:3])}{', ...' if len(failed) > 3 else ''})"
 
 
 def truth_failures(failures: list[tuple[str, str]]) -> list[tuple[str, str]]:
     return [(c, d) for c, d in failures if not c.startswith("golden")]
 
 
+def battery_jobs(nav: str, out: Path) -> list[tuple[Scenario, RunOptions]]:
+    """The runs of `hil preflight`, as harness.preflight.run_battery makes them."""
+    runs = load_battery(DEFAULT_BATTERY)
+    jobs = []
+    for r in runs:
+        sc = find_scenario(r["scenario"])
+        seed = r.get("seed", sc.seed)
+        jobs.append((sc, RunOptions(nav=nav, seed=r.get("seed"), mode=r.get("mode"),
+                                    out=out / f"{sc.name}-{seed}", quiet=True)))
+    return jobs
+
+
+def _fly(job: tuple[Scenario, RunOptions]) -> Flight:
+    return summarize(run_scenario(*job))
+
+
+def fly_battery(jobs: list[tuple[Scenario, RunOptions]], workers: int,
+                whole: bool) -> dict[int, Flight]:
+    """The battery's runs in order, `workers` at a time; unless `whole`, none is started once
+    one has caught the mutant. The flights by their index in the battery."""
+    done: dict[int, Flight] = {}
+    todo = list(enumerate(jobs))
+    with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("fork")) as pool:
+        flying: dict[Future, int] = {}
+        while todo or flying:
+            caught = any(truth_failures(f.failures) for f in done.values())
+            while todo and len(flying) < workers and (whole or not caught):
+                i, job = todo.pop(0)
+                flying[pool.submit(_fly, job)] = i
+            if not flying:
+                break
+            finished, _ = wait(flying, return_when=FIRST_COMPLETED)
+            for fut in finished:
+                done[flying.pop(fut)] = fut.result()
+    return done
+
+
+def score(patch: Path, tmp: Path, hashes: dict[str, str], workers: int, whole: bool,
+          tests: bool) -> Score:
+    t0 = time.monotonic()
+    scratch = tmp / patch.stem
+    scratch.mkdir()
+    exe, said = build(patch, scratch, tmp / "target" / patch.stem, tests)
+    digest = sha256(exe)
+    if digest in hashes:
+        raise SystemExit(f"{patch.stem}: its binary is the same as {hashes[digest]}'s "
+                         f"(sha256 {digest[:12]}): not the mutant")
+    hashes[digest] = patch.stem
+    template = DEFAULT_NAV.replace(str(ORTHONAV), str(exe), 1)
+    jobs = battery_jobs(template, scratch / "battery")
+    flights = fly_battery(jobs, workers, whole)
+    catches = [(i, truth_failures(f.failures)) for i, f in sorted(flights.items())]
+    catches = [(i, f) for i, f in catches if f]
+    first, failed = (flights[catches[0][0]], catches[0][1]) if catches else (None, [])
+    return Score(patch.stem, digest, said, first, failed, len(flights), len(catches), len(jobs),
+                 time.monotonic() - t0)
+
+
+def value(v: object) -> str:
+    return f"{v:.3g}" if isinstance(v, float) else str(v)
+
+
+def describe(s: Score) -> str:
+    if s.caught is None:
+        return f"survived all {s.total} runs"
+    what = ", ".join(f"{c}={value(s.caught.metrics[c])}" if c in s.caught.metrics else c
+                     for c, _ in s.failed)
+    return f"{Path(s.caught.out).name}: {what}; {s.catches} of {s.flown} runs flown caught it"
+
+
 def main(argv: list[str]) -> int:
     ap = argparse.ArgumentParser(prog="tests/mutants/run.py")
     ap.add_argument("names", nargs="*")
     ap.add_argument("-j", "--jobs", type=int, default=default_jobs())
+    ap.add_argument("--whole-battery", action="store_true",
+                    help="fly every run of the battery, not only until the first catch")
+    ap.add_argument("--no-cargo-test", action="store_true",
+                    help="skip the patched crate's tests (a quick look; make mutants runs them)")
     args = ap.parse_args(argv)
     patches = sorted(Path(__file__).parent.glob("*.patch"))
     if args.names:
+        unknown = set(args.names) - {p.stem for p in patches}
+        if unknown:
+            print(f"no mutant named {sorted(unknown)[0]!r} in {Path(__file__).parent}", file=sys.stderr)
+            return 2
         patches = [p for p in patches if p.stem in args.names]
-    rows = []
+    t0 = time.monotonic()
+    rows: list[Score] = []
     hashes = {sha256(ORTHONAV): "the reference"}
     with tempfile.TemporaryDirectory(prefix="hil-mutants-") as tmp:
         for patch in patches:
-            scratch = Path(tmp) / patch.stem
-            scratch.mkdir()
-            # A target directory per mutant: nothing of another build can be handed back.
-            exe = build(patch, scratch, Path(tmp) / "target" / patch.stem)
-            digest = sha256(exe)
-            if digest in hashes:
-                raise SystemExit(f"{patch.stem}: its binary is the same as {hashes[digest]}'s "
-                                 f"(sha256 {digest[:12]}): not the mutant")
-            hashes[digest] = patch.stem
-            template = DEFAULT_NAV.replace(str(ORTHONAV), str(exe), 1)
-            runs = run_battery(template, None, scratch / "battery", workers=args.jobs)
-            caught = [(r, truth_failures(r.result.failures)) for r in runs]
-            caught = [(r, f) for r, f in caught if f]
-            if caught:
-                r, f = caught[0]
-                what = f"{r.scenario} (seed {r.seed}): " + ", ".join(
-                    f"{c}={r.result.metrics.get(c, '')}" if c in r.result.metrics else c for c, _ in f)
-                what += f"; {len(caught)} of {len(runs)} runs failed"
-            else:
-                what = f"survived all {len(runs)} runs"
-            rows.append((patch.stem, bool(caught), digest[:12], what))
-            print(f"{patch.stem}: {'CAUGHT' if caught else 'SURVIVED'} [{digest[:12]}]  {what}", flush=True)
-    n_caught = sum(r[1] for r in rows)
-    print(f"\nmutants caught by the standard battery: {n_caught}/{len(rows)}")
-    report = ["| mutant | caught | binary sha256 | by (run: failed criteria) |", "|---|---|---|---|"]
-    report += [f"| {n} | {'yes' if c else 'NO'} | {h} | {w} |" for n, c, h, w in rows]
+            s = score(patch, Path(tmp), hashes, args.jobs, args.whole_battery, not args.no_cargo_test)
+            rows.append(s)
+            print(f"{s.name}: {'CAUGHT' if s.caught else 'SURVIVED'} [{s.digest[:12]}] "
+                  f"cargo test {s.cargo_test}; {describe(s)} ({s.wall_s:.0f} s)", flush=True)
+    wall = time.monotonic() - t0
+    n_caught = sum(r.caught is not None for r in rows)
+    print(f"\nmutants caught by the standard battery: {n_caught}/{len(rows)} in {wall:.0f} s wall")
+    report = ["| mutant | caught | binary sha256 | cargo test | caught by (first run in battery order: "
+              "failed criteria) | wall s |", "|---|---|---|---|---|---|"]
+    report += [f"| {r.name} | {'yes' if r.caught else 'NO'} | {r.digest[:12]} | {r.cargo_test} | "
+               f"{describe(r)} | {r.wall_s:.0f} |" for r in rows]
     out = REPO / "runs" / "mutants.md"
     out.parent.mkdir(exist_ok=True)
-    out.write_text("\n".join(report) + f"\n\nmutants caught: {n_caught}/{len(rows)}\n")
+    out.write_text("\n".join(report) + f"\n\nmutants caught: {n_caught}/{len(rows)} in {wall:.0f} s wall\n")
     print(f"table: {out}")
     return 0 if n_caught == len(rows) else 1
 
