@@ -13,10 +13,11 @@ safety, the navigator's exit or answers), not a deviation from the reference's g
 battery must serve implementations whose goldens do not apply. `cargo test` is reported beside
 it, and does not count as a catch.
 
-By default a mutant's battery stops at its first catch (the runs already flying finish);
+The reference navigator flies the whole battery first, and must pass it: a run it fails would
+"catch" every mutant. By default a mutant's battery stops at its first catch (the runs already flying finish);
 `--whole-battery` flies every run and counts how many caught it.
 
-`python tests/mutants/run.py [NAME ...] [-j N] [--whole-battery] [--no-cargo-test]` prints the score table (also
+`python tests/mutants/run.py [NAME ...] [-j N] [--whole-battery] [--no-control] [--no-cargo-test]` prints the score table (also
 written to runs/mutants.md) and exits non-zero if any mutant survives.
 """
 
@@ -62,7 +63,8 @@ class Score:
     flown: int
     catches: int
     total: int
-    wall_s: float
+    build_s: float
+    battery_s: float
 
 
 def sha256(path: Path) -> str:
@@ -121,9 +123,9 @@ def truth_failures(failures: list[tuple[str, str]]) -> list[tuple[str, str]]:
     return [(c, d) for c, d in failures if not c.startswith("golden")]
 
 
-def battery_jobs(nav: str, out: Path) -> list[tuple[Scenario, RunOptions]]:
-    """The runs of `hil preflight`, as harness.preflight.run_battery makes them."""
-    runs = load_battery(DEFAULT_BATTERY)
+def battery_jobs(nav: str, battery: Path, out: Path) -> list[tuple[Scenario, RunOptions]]:
+    """The runs of `hil preflight --battery`, as harness.preflight.run_battery makes them."""
+    runs = load_battery(battery)
     jobs = []
     for r in runs:
         sc = find_scenario(r["scenario"])
@@ -158,25 +160,48 @@ def fly_battery(jobs: list[tuple[Scenario, RunOptions]], workers: int,
     return done
 
 
-def score(patch: Path, tmp: Path, hashes: dict[str, str], workers: int, whole: bool,
-          tests: bool) -> Score:
+@dataclass
+class Built:
+    exe: Path
+    cargo_test: str
+    wall_s: float
+
+
+def build_in(patch: Path, tmp: Path, tests: bool) -> Built:
     t0 = time.monotonic()
     scratch = tmp / patch.stem
     scratch.mkdir()
     exe, said = build(patch, scratch, tmp / "target" / patch.stem, tests)
-    digest = sha256(exe)
+    return Built(exe, said, time.monotonic() - t0)
+
+
+def score(patch: Path, built: Built, hashes: dict[str, str], args: argparse.Namespace) -> Score:
+    t0 = time.monotonic()
+    digest = sha256(built.exe)
     if digest in hashes:
         raise SystemExit(f"{patch.stem}: its binary is the same as {hashes[digest]}'s "
                          f"(sha256 {digest[:12]}): not the mutant")
     hashes[digest] = patch.stem
-    template = DEFAULT_NAV.replace(str(ORTHONAV), str(exe), 1)
-    jobs = battery_jobs(template, scratch / "battery")
-    flights = fly_battery(jobs, workers, whole)
+    template = DEFAULT_NAV.replace(str(ORTHONAV), str(built.exe), 1)
+    jobs = battery_jobs(template, args.battery, built.exe.parent / "battery")
+    flights = fly_battery(jobs, args.jobs, args.whole_battery)
     catches = [(i, truth_failures(f.failures)) for i, f in sorted(flights.items())]
     catches = [(i, f) for i, f in catches if f]
     first, failed = (flights[catches[0][0]], catches[0][1]) if catches else (None, [])
-    return Score(patch.stem, digest, said, first, failed, len(flights), len(catches), len(jobs),
-                 time.monotonic() - t0)
+    return Score(patch.stem, digest, built.cargo_test, first, failed, len(flights), len(catches),
+                 len(jobs), built.wall_s, time.monotonic() - t0)
+
+
+def control(args: argparse.Namespace, tmp: Path) -> None:
+    """The reference flies the whole battery first: a run it fails would catch every mutant."""
+    t0 = time.monotonic()
+    flights = fly_battery(battery_jobs(DEFAULT_NAV, args.battery, tmp / "reference"), args.jobs, True)
+    failed = [f"{Path(f.out).name} ({', '.join(c for c, _ in truth_failures(f.failures))})"
+              for _, f in sorted(flights.items()) if truth_failures(f.failures)]
+    if failed:
+        raise SystemExit(f"the reference navigator fails the battery, so it cannot judge mutants: "
+                         f"{'; '.join(failed)}")
+    print(f"the reference: passes all {len(flights)} runs ({time.monotonic() - t0:.0f} s)", flush=True)
 
 
 def value(v: object) -> str:
@@ -195,8 +220,12 @@ def main(argv: list[str]) -> int:
     ap = argparse.ArgumentParser(prog="tests/mutants/run.py")
     ap.add_argument("names", nargs="*")
     ap.add_argument("-j", "--jobs", type=int, default=default_jobs())
+    ap.add_argument("--battery", type=Path, default=DEFAULT_BATTERY,
+                    help="battery file (default: the acceptance battery, fixtures/preflight.toml)")
     ap.add_argument("--whole-battery", action="store_true",
                     help="fly every run of the battery, not only until the first catch")
+    ap.add_argument("--no-control", action="store_true",
+                    help="do not fly the reference through the battery first")
     ap.add_argument("--no-cargo-test", action="store_true",
                     help="skip the patched crate's tests (a quick look; make mutants runs them)")
     args = ap.parse_args(argv)
@@ -210,19 +239,30 @@ def main(argv: list[str]) -> int:
     t0 = time.monotonic()
     rows: list[Score] = []
     hashes = {sha256(ORTHONAV): "the reference"}
-    with tempfile.TemporaryDirectory(prefix="hil-mutants-") as tmp:
-        for patch in patches:
-            s = score(patch, Path(tmp), hashes, args.jobs, args.whole_battery, not args.no_cargo_test)
-            rows.append(s)
-            print(f"{s.name}: {'CAUGHT' if s.caught else 'SURVIVED'} [{s.digest[:12]}] "
-                  f"cargo test {s.cargo_test}; {describe(s)} ({s.wall_s:.0f} s)", flush=True)
+    # The next mutants build, one at a time in a process of their own, while the current one
+    # flies its battery.
+    with (tempfile.TemporaryDirectory(prefix="hil-mutants-") as tmp,
+          ProcessPoolExecutor(1, mp_context=mp.get_context("spawn")) as builder):
+        builds = [builder.submit(build_in, p, Path(tmp), not args.no_cargo_test) for p in patches]
+        try:
+            if not args.no_control:
+                control(args, Path(tmp))
+            for patch, built in zip(patches, builds, strict=True):
+                s = score(patch, built.result(), hashes, args)
+                rows.append(s)
+                print(f"{s.name}: {'CAUGHT' if s.caught else 'SURVIVED'} [{s.digest[:12]}] "
+                      f"cargo test {s.cargo_test}; {describe(s)} (build {s.build_s:.0f} s, "
+                      f"battery {s.battery_s:.0f} s)", flush=True)
+        finally:
+            for b in builds:
+                b.cancel()
     wall = time.monotonic() - t0
     n_caught = sum(r.caught is not None for r in rows)
     print(f"\nmutants caught by the standard battery: {n_caught}/{len(rows)} in {wall:.0f} s wall")
     report = ["| mutant | caught | binary sha256 | cargo test | caught by (first run in battery order: "
-              "failed criteria) | wall s |", "|---|---|---|---|---|---|"]
+              "failed criteria) | build s | battery s |", "|---|---|---|---|---|---|---|"]
     report += [f"| {r.name} | {'yes' if r.caught else 'NO'} | {r.digest[:12]} | {r.cargo_test} | "
-               f"{describe(r)} | {r.wall_s:.0f} |" for r in rows]
+               f"{describe(r)} | {r.build_s:.0f} | {r.battery_s:.0f} |" for r in rows]
     out = REPO / "runs" / "mutants.md"
     out.parent.mkdir(exist_ok=True)
     out.write_text("\n".join(report) + f"\n\nmutants caught: {n_caught}/{len(rows)} in {wall:.0f} s wall\n")
