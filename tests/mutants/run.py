@@ -13,11 +13,11 @@ safety, the navigator's exit or answers), not a deviation from the reference's g
 battery must serve implementations whose goldens do not apply. `cargo test` is reported beside
 it, and does not count as a catch.
 
-The reference navigator flies the whole battery first, and must pass it: a run it fails would
-"catch" every mutant. By default a mutant's battery stops at its first catch (the runs already flying finish);
+A catch counts only on a run the reference navigator passes (it flies each run a mutant fails, once):
+a run it fails would "catch" every mutant. By default a mutant's battery stops at its first catch (the runs already flying finish);
 `--whole-battery` flies every run and counts how many caught it.
 
-`python tests/mutants/run.py [NAME ...] [-j N] [--whole-battery] [--no-control] [--no-cargo-test]` prints the score table (also
+`python tests/mutants/run.py [NAME ...] [-j N] [--whole-battery] [--no-cargo-test]` prints the score table (also
 written to runs/mutants.md) and exits non-zero if any mutant survives.
 """
 
@@ -65,6 +65,7 @@ class Score:
     total: int
     build_s: float
     battery_s: float
+    void: list[str]  # runs the mutant failed that the reference fails too: no catch
 
 
 def sha256(path: Path) -> str:
@@ -139,24 +140,47 @@ def _fly(job: tuple[Scenario, RunOptions]) -> Flight:
     return summarize(run_scenario(*job))
 
 
-def fly_battery(jobs: list[tuple[Scenario, RunOptions]], workers: int,
+class Reference:
+    """The reference navigator's flights of the battery's runs, flown when a mutant first fails
+    one: a catch counts only on a run the reference passes (a run it fails would "catch" every
+    mutant)."""
+
+    def __init__(self, battery: Path, out: Path) -> None:
+        self.jobs = battery_jobs(DEFAULT_NAV, battery, out)
+        self.flights: dict[int, Flight] = {}
+
+    def passes(self, i: int) -> bool:
+        return i in self.flights and not truth_failures(self.flights[i].failures)
+
+
+def fly_battery(jobs: list[tuple[Scenario, RunOptions]], ref: Reference, workers: int,
                 whole: bool) -> dict[int, Flight]:
-    """The battery's runs in order, `workers` at a time; unless `whole`, none is started once
-    one has caught the mutant. The flights by their index in the battery."""
+    """The battery's runs in order, `workers` at a time, and the reference on each run the
+    mutant fails; unless `whole`, no run is started once one has caught the mutant. The
+    mutant's flights by their index in the battery."""
     done: dict[int, Flight] = {}
-    todo = list(enumerate(jobs))
+    todo = list(range(len(jobs)))
+
+    def caught() -> bool:
+        return any(truth_failures(f.failures) and ref.passes(i) for i, f in done.items())
+
     with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("fork")) as pool:
-        flying: dict[Future, int] = {}
+        flying: dict[Future, tuple[bool, int]] = {}  # (the reference's?, run)
         while todo or flying:
-            caught = any(truth_failures(f.failures) for f in done.values())
-            while todo and len(flying) < workers and (whole or not caught):
-                i, job = todo.pop(0)
-                flying[pool.submit(_fly, job)] = i
+            while todo and len(flying) < workers and (whole or not caught()):
+                i = todo.pop(0)
+                flying[pool.submit(_fly, jobs[i])] = (False, i)
             if not flying:
                 break
             finished, _ = wait(flying, return_when=FIRST_COMPLETED)
             for fut in finished:
-                done[flying.pop(fut)] = fut.result()
+                is_ref, i = flying.pop(fut)
+                if is_ref:
+                    ref.flights[i] = fut.result()
+                    continue
+                done[i] = fut.result()
+                if truth_failures(done[i].failures) and i not in ref.flights:
+                    flying[pool.submit(_fly, ref.jobs[i])] = (True, i)
     return done
 
 
@@ -175,7 +199,8 @@ def build_in(patch: Path, tmp: Path, tests: bool) -> Built:
     return Built(exe, said, time.monotonic() - t0)
 
 
-def score(patch: Path, built: Built, hashes: dict[str, str], args: argparse.Namespace) -> Score:
+def score(patch: Path, built: Built, hashes: dict[str, str], ref: Reference,
+          args: argparse.Namespace) -> Score:
     t0 = time.monotonic()
     digest = sha256(built.exe)
     if digest in hashes:
@@ -184,24 +209,14 @@ def score(patch: Path, built: Built, hashes: dict[str, str], args: argparse.Name
     hashes[digest] = patch.stem
     template = DEFAULT_NAV.replace(str(ORTHONAV), str(built.exe), 1)
     jobs = battery_jobs(template, args.battery, built.exe.parent / "battery")
-    flights = fly_battery(jobs, args.jobs, args.whole_battery)
-    catches = [(i, truth_failures(f.failures)) for i, f in sorted(flights.items())]
+    flights = fly_battery(jobs, ref, args.jobs, args.whole_battery)
+    catches = [(i, truth_failures(f.failures)) for i, f in sorted(flights.items()) if ref.passes(i)]
     catches = [(i, f) for i, f in catches if f]
+    void = [Path(f.out).name for i, f in sorted(flights.items())
+            if truth_failures(f.failures) and not ref.passes(i)]
     first, failed = (flights[catches[0][0]], catches[0][1]) if catches else (None, [])
     return Score(patch.stem, digest, built.cargo_test, first, failed, len(flights), len(catches),
-                 len(jobs), built.wall_s, time.monotonic() - t0)
-
-
-def control(args: argparse.Namespace, tmp: Path) -> None:
-    """The reference flies the whole battery first: a run it fails would catch every mutant."""
-    t0 = time.monotonic()
-    flights = fly_battery(battery_jobs(DEFAULT_NAV, args.battery, tmp / "reference"), args.jobs, True)
-    failed = [f"{Path(f.out).name} ({', '.join(c for c, _ in truth_failures(f.failures))})"
-              for _, f in sorted(flights.items()) if truth_failures(f.failures)]
-    if failed:
-        raise SystemExit(f"the reference navigator fails the battery, so it cannot judge mutants: "
-                         f"{'; '.join(failed)}")
-    print(f"the reference: passes all {len(flights)} runs ({time.monotonic() - t0:.0f} s)", flush=True)
+                 len(jobs), built.wall_s, time.monotonic() - t0, void)
 
 
 def value(v: object) -> str:
@@ -209,11 +224,12 @@ def value(v: object) -> str:
 
 
 def describe(s: Score) -> str:
+    void = f" (not counted, the reference fails them too: {', '.join(s.void)})" if s.void else ""
     if s.caught is None:
-        return f"survived all {s.total} runs"
+        return f"survived all {s.total} runs{void}"
     what = ", ".join(f"{c}={value(s.caught.metrics[c])}" if c in s.caught.metrics else c
                      for c, _ in s.failed)
-    return f"{Path(s.caught.out).name}: {what}; {s.catches} of {s.flown} runs flown caught it"
+    return f"{Path(s.caught.out).name}: {what}; {s.catches} of {s.flown} runs flown caught it{void}"
 
 
 def main(argv: list[str]) -> int:
@@ -224,8 +240,6 @@ def main(argv: list[str]) -> int:
                     help="battery file (default: the acceptance battery, fixtures/preflight.toml)")
     ap.add_argument("--whole-battery", action="store_true",
                     help="fly every run of the battery, not only until the first catch")
-    ap.add_argument("--no-control", action="store_true",
-                    help="do not fly the reference through the battery first")
     ap.add_argument("--no-cargo-test", action="store_true",
                     help="skip the patched crate's tests (a quick look; make mutants runs them)")
     args = ap.parse_args(argv)
@@ -235,7 +249,8 @@ def main(argv: list[str]) -> int:
         if unknown:
             print(f"no mutant named {sorted(unknown)[0]!r} in {Path(__file__).parent}", file=sys.stderr)
             return 2
-        patches = [p for p in patches if p.stem in args.names]
+        by_name = {p.stem: p for p in patches}
+        patches = [by_name[n] for n in dict.fromkeys(args.names)]  # in the order given
     t0 = time.monotonic()
     rows: list[Score] = []
     hashes = {sha256(ORTHONAV): "the reference"}
@@ -245,10 +260,9 @@ def main(argv: list[str]) -> int:
           ProcessPoolExecutor(1, mp_context=mp.get_context("spawn")) as builder):
         builds = [builder.submit(build_in, p, Path(tmp), not args.no_cargo_test) for p in patches]
         try:
-            if not args.no_control:
-                control(args, Path(tmp))
+            ref = Reference(args.battery, Path(tmp) / "reference")
             for patch, built in zip(patches, builds, strict=True):
-                s = score(patch, built.result(), hashes, args)
+                s = score(patch, built.result(), hashes, ref, args)
                 rows.append(s)
                 print(f"{s.name}: {'CAUGHT' if s.caught else 'SURVIVED'} [{s.digest[:12]}] "
                       f"cargo test {s.cargo_test}; {describe(s)} (build {s.build_s:.0f} s, "
