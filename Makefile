@@ -60,7 +60,9 @@ bench: venv nav
 	$(PY) tools/bench.py
 
 # Realistic bugs patched into scratch copies of the navigator, each proved to be the mutant (its
-# binary's hash), each flown through the whole acceptance battery: every one must be caught.
+# binary's hash), its cargo test run, and flown through the acceptance battery until a run the
+# reference passes fails a criterion judged against the truth: every one must be caught
+# (docs/MUTANTS.md).
 mutants: venv nav
 	$(PY) tests/mutants/run.py
 
