@@ -124,9 +124,8 @@ def truth_failures(failures: list[tuple[str, str]]) -> list[tuple[str, str]]:
     return [(c, d) for c, d in failures if not c.startswith("golden")]
 
 
-def battery_jobs(nav: str, battery: Path, out: Path) -> list[tuple[Scenario, RunOptions]]:
-    """The runs of `hil preflight --battery`, as harness.preflight.run_battery makes them."""
-    runs = load_battery(battery)
+def battery_jobs(nav: str, runs: list[dict], out: Path) -> list[tuple[Scenario, RunOptions]]:
+    """The battery's runs for navigator `nav`, as harness.preflight.run_battery makes them."""
     jobs = []
     for r in runs:
         sc = find_scenario(r["scenario"])
@@ -145,8 +144,8 @@ class Reference:
     one: a catch counts only on a run the reference passes (a run it fails would "catch" every
     mutant)."""
 
-    def __init__(self, battery: Path, out: Path) -> None:
-        self.jobs = battery_jobs(DEFAULT_NAV, battery, out)
+    def __init__(self, runs: list[dict], out: Path) -> None:
+        self.jobs = battery_jobs(DEFAULT_NAV, runs, out)
         self.flights: dict[int, Flight] = {}
 
     def passes(self, i: int) -> bool:
@@ -208,7 +207,7 @@ def score(patch: Path, built: Built, hashes: dict[str, str], ref: Reference,
                          f"(sha256 {digest[:12]}): not the mutant")
     hashes[digest] = patch.stem
     template = DEFAULT_NAV.replace(str(ORTHONAV), str(built.exe), 1)
-    jobs = battery_jobs(template, args.battery, built.exe.parent / "battery")
+    jobs = battery_jobs(template, args.runs, built.exe.parent / "battery")
     flights = fly_battery(jobs, ref, args.jobs, args.whole_battery)
     catches = [(i, truth_failures(f.failures)) for i, f in sorted(flights.items()) if ref.passes(i)]
     catches = [(i, f) for i, f in catches if f]
@@ -243,6 +242,8 @@ def main(argv: list[str]) -> int:
     ap.add_argument("--no-cargo-test", action="store_true",
                     help="skip the patched crate's tests (a quick look; make mutants runs them)")
     args = ap.parse_args(argv)
+    # Read once: every mutant and the reference fly the same runs, whatever changes meanwhile.
+    args.runs = load_battery(args.battery)
     patches = sorted(Path(__file__).parent.glob("*.patch"))
     if args.names:
         unknown = set(args.names) - {p.stem for p in patches}
@@ -260,7 +261,7 @@ def main(argv: list[str]) -> int:
           ProcessPoolExecutor(1, mp_context=mp.get_context("spawn")) as builder):
         builds = [builder.submit(build_in, p, Path(tmp), not args.no_cargo_test) for p in patches]
         try:
-            ref = Reference(args.battery, Path(tmp) / "reference")
+            ref = Reference(args.runs, Path(tmp) / "reference")
             for patch, built in zip(patches, builds, strict=True):
                 s = score(patch, built.result(), hashes, ref, args)
                 rows.append(s)
