@@ -1,4 +1,8 @@
-"""`hil preflight`: the acceptance battery (fixtures/preflight.toml), one table, one exit status."""
+"""`hil preflight`: the acceptance battery (fixtures/preflight.toml), one table, one exit status.
+
+`--depth quick|full` adds the severity sweep (harness/sweep.py) at that depth after the battery,
+with its per-kind table (largest size survived, sizes failed safe, sizes unsafe); an unsafe flight
+in it fails the preflight as a failed battery run does."""
 
 from __future__ import annotations
 
@@ -14,6 +18,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     pf.add_argument("--nav", help=NAV_HELP)
     pf.add_argument("--battery", default=None, help="battery file (default fixtures/preflight.toml)")
     pf.add_argument("--out", help="output directory")
+    pf.add_argument("--depth", choices=["battery", "quick", "full"], default="battery",
+                    help="battery: the fixtures and the fault catalogue; quick or full: and the severity "
+                         "sweep of every fault kind at that depth (see hil sweep)")
     pf.add_argument("-j", "--jobs", type=int, default=None,
                     help="flights at once, each in its own process (default: the machine's cores)")
     pf.set_defaults(fn=main)
@@ -32,7 +39,6 @@ def main(args: argparse.Namespace) -> int:
     t0 = time.monotonic()
     runs = run_battery(args.nav, Path(args.battery) if args.battery else None,
                        Path(args.out) if args.out else None, workers=jobs)
-    total = time.monotonic() - t0
     rows = []
     for r in runs:
         f = r.result
@@ -46,6 +52,27 @@ def main(args: argparse.Namespace) -> int:
     for row in [head, *rows]:
         print("  ".join(c.ljust(w) for c, w in zip(row, widths, strict=True)))
     passed = all(r[2] == "PASS" for r in rows)
-    print(f"preflight: {'PASS' if passed else 'FAIL'} ({sum(r[2] == 'PASS' for r in rows)}/{len(rows)}) "
+    unsafe = _sweep(args, jobs) if args.depth != "battery" else 0
+    total = time.monotonic() - t0
+    sweep = f", sweep {args.depth}: {unsafe} unsafe" if args.depth != "battery" else ""
+    ok = passed and unsafe == 0
+    print(f"preflight: {'PASS' if ok else 'FAIL'} ({sum(r[2] == 'PASS' for r in rows)}/{len(rows)}{sweep}) "
           f"in {total:.1f} s wall on {jobs} worker(s)")
-    return EXIT_PASS if passed else EXIT_FAIL
+    return EXIT_PASS if ok else EXIT_FAIL
+
+
+def _sweep(args: argparse.Namespace, jobs: int) -> int:
+    """The severity sweep of every kind at `args.depth`, its tables printed; how many flights
+    in it were unsafe."""
+    from harness.commands.sweep import print_table
+    from harness.fixtures import REPO
+    from harness.safety import UNSAFE
+    from harness.sweep import SWEEPS, point_rows, run_sweep, summary_rows
+
+    out = Path(args.out) / "sweep" if args.out else REPO / "runs" / "preflight-sweep"
+    points = run_sweep(list(SWEEPS), args.depth, args.nav, out, jobs)
+    print()
+    print_table(("fault", "size", "base", "Hz", "outcome", "failed criteria", "wall_s"), point_rows(points))
+    print()
+    print_table(("fault", "size key", "largest survived", "failed safe", "unsafe"), summary_rows(points))
+    return sum(p.outcome == UNSAFE for p in points)
