@@ -134,7 +134,7 @@ def _tracking(ev: Evidence) -> dict:
     flying = truth.xyz[:, 2] > 0.3 if len(truth) else np.zeros(0, bool)
     if not (len(path) and np.any(flying)):
         return out
-    split = m.landing_split(truth, float(path[-1][2]))
+    split = m.landing_split(truth, path[-1], WAYPOINT_RADIUS_M)
     legs = flying.copy()
     legs[split:] = False
     if np.any(legs):

@@ -121,11 +121,21 @@ def waypoints_reached(truth: Trajectory, waypoints: np.ndarray, radius: float) -
     return n
 
 
-def landing_split(truth: Trajectory, last_z: float, margin_m: float = 0.05) -> int:
+def landing_split(truth: Trajectory, last_wp: np.ndarray, radius: float, margin_m: float = 0.05) -> int:
     """Index of the first sample of the landing leg: after the last time the vehicle was at the
-    last waypoint's height (within `margin_m`); len(truth) when it never got there."""
-    at_height = np.nonzero(truth.xyz[:, 2] >= last_z - margin_m)[0]
-    return int(at_height[-1]) + 1 if len(at_height) else len(truth)
+    last waypoint's height (within `margin_m`) once it had reached that waypoint (in plan, within
+    `radius`), or at the highest it was from then on if lower (a vehicle flying low: its descent
+    is the landing, not everything after an earlier pass at that height somewhere else);
+    len(truth) when it never reached the last waypoint."""
+    near = np.nonzero(np.linalg.norm(truth.xyz[:, :2] - last_wp[:2], axis=1) <= radius)[0]
+    if not len(near):
+        return len(truth)
+    first = int(near[0])
+    z = truth.xyz[first:, 2]
+    at_height = np.nonzero(z >= float(last_wp[2]) - margin_m)[0]
+    if not len(at_height):
+        at_height = np.nonzero(z >= float(np.max(z)) - margin_m)[0]
+    return first + int(at_height[-1]) + 1
 
 
 def waypoint_yaw_errors(truth: Trajectory, waypoints: np.ndarray, yaws: np.ndarray,

@@ -47,6 +47,21 @@ def test_a_landing_that_drifts_off_fails_its_own_leg():
     assert [x.criterion for x in v.failures()] == ["landing_error_m"]
 
 
+def test_a_vehicle_flying_low_lands_where_it_landed():
+    """A multi-height mission whose vehicle cruises 10 cm under its last waypoint's height (a
+    height bias): it passed that height only while climbing at the start, 10 m from the last
+    waypoint. The landing is its hold and descent there, not the whole flight (the landing
+    error read 25.7 m on such a flight before)."""
+    ev = _mission_flight(cruise_z=1.5)
+    ev.mission_path = PATH * [1.0, 1.0, 1.5] + [0.0, 0.0, 0.0]
+    ev.mission_path[-1, 2] = 1.6  # the last waypoint asks 1.6 m; the vehicle holds 1.5 m
+    truth = ev.truth
+    climb = truth.t < 4.0  # an early pass at 1.6 m, far from the last waypoint
+    truth.xyz[climb, 2] = np.minimum(truth.t[climb] * 0.5, 1.6)
+    met = compute_metrics(ev)
+    assert met["landing_error_m"] < 0.01
+
+
 def test_a_flight_that_never_lands_has_no_landing():
     ev = _mission_flight()
     ev.landed = False
