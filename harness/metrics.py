@@ -160,6 +160,7 @@ def waypoint_yaw_errors(truth: Trajectory, waypoints: np.ndarray, yaws: np.ndarr
 
 
 ANSWER_LOOKBACK_S = 0.5  # an estimate may answer a scan taken up to this long before the latest
+DEAD_RECKON_SLACK_S = 0.1  # one step of the navigator's flight (10 Hz on the autopilot's clock)
 STAMP_ZERO_N = 40  # the estimates whose offset from their scans sets the navigator clock's zero
 
 
@@ -174,7 +175,8 @@ def stamp_errors(stamps: np.ndarray, answered: np.ndarray, scan_times: np.ndarra
     could answer (the latest, or one up to ANSWER_LOOKBACK_S older: a late answer is no error),
     so a stamp that jumps (a timer wrap never unwrapped, a clock that jumped) or drifts (a wall
     clock) is. An estimate that answers no scan (dead reckoning while the scanner is silent) is
-    listed at its arrival, and that instant is a candidate too."""
+    listed at its arrival (a time that is no scan's): its stamp is the autopilot sample it was
+    reckoned to, which may precede its arrival by up to one flight step (DEAD_RECKON_SLACK_S)."""
     if len(stamps) == 0 or len(scan_times) == 0:
         return np.zeros(0)
     moved = stamps - float(np.median((stamps - answered)[:STAMP_ZERO_N]))
@@ -186,4 +188,6 @@ def stamp_errors(stamps: np.ndarray, answered: np.ndarray, scan_times: np.ndarra
     for cand in (k - 1, k):
         c = np.clip(cand, lo, hi)
         near = np.minimum(near, np.abs(moved - scans[c]))
-    return np.minimum(near, np.abs(moved - answered))
+    reckoned = np.abs(answered - scans[hi]) > 1e-6  # listed at an instant that is no scan's
+    late = np.maximum(np.abs(moved - answered) - DEAD_RECKON_SLACK_S, 0.0)
+    return np.where(reckoned, late, near)

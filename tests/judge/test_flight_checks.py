@@ -201,3 +201,16 @@ def test_the_crash_depth_is_how_far_momentum_carries_the_vehicle_in():
     # About 0.3 s at just under 1 m/s (drag), falling meanwhile.
     assert deepest is not None and 0.25 < deepest["penetration_m"] < 0.31
     assert deepest["what"] == "wall 'w'" and abs(deepest["t"] - 0.3) < 0.01
+
+
+def test_a_dead_reckoned_estimate_is_judged_against_its_arrival():
+    """While the scanner is silent an estimate answers no scan: it is listed at its arrival and
+    stamped with the autopilot sample it was reckoned to, up to one flight step earlier."""
+    scans = np.arange(0.0, 2.0, 0.025)
+    answered = np.concatenate([scans, [2.5, 2.6]])  # the last two answer no scan (a gap)
+    for late_s, bad in ((0.01, False), (0.3, True)):
+        stamps = answered + 100.0  # the navigator's own clock zero
+        stamps[-2:] -= late_s
+        err = metrics.stamp_errors(stamps, answered, scans)
+        assert np.max(err[:-2]) < 1e-9
+        assert (np.max(err[-2:]) > 0.1) == bad, (late_s, err[-2:])

@@ -23,10 +23,10 @@ const STEP_TIMEOUT: Duration = Duration::from_millis(1500);
 /// scanner should have): restart the handshake on the open port. In lockstep a harness that
 /// holds time holds that clock too, so a slow harness does not look like a silent scanner.
 const SILENCE_TIMEOUT_S: f64 = 2.0;
-/// Without the autopilot's clock, wall-clock silence this long restarts it.
+/// Without the autopilot's clock, wall-clock silence this long restarts it. With that clock, the
+/// wall has no say (a wall-clock minimum made a lockstep run restart or not by the machine's
+/// speed: a 2 s gap differed between an idle and a busy machine).
 const SILENCE_TIMEOUT_WALL: Duration = Duration::from_secs(10);
-/// Even with the autopilot's clock, not sooner than this of wall-clock silence.
-const SILENCE_MIN_WALL: Duration = Duration::from_millis(500);
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum State {
@@ -185,10 +185,7 @@ impl Lidar {
 
     fn silent(&self, wall: Duration) -> bool {
         match (self.boot_now, self.boot_at_scan) {
-            (Some(now), Some(at)) => {
-                (now - at > SILENCE_TIMEOUT_S && wall > SILENCE_MIN_WALL)
-                    || wall > SILENCE_TIMEOUT_WALL
-            }
+            (Some(now), Some(at)) => now - at > SILENCE_TIMEOUT_S || wall > SILENCE_TIMEOUT_WALL,
             _ => wall > SILENCE_TIMEOUT_WALL,
         }
     }
