@@ -116,8 +116,12 @@ class GapHolds:
     silence then waits for the next scan's hold (docs/CONTRACT.md "Lockstep")."""
 
     def __init__(self, loop: EventLoop, lidar_h: ScipDevice, ports: list[PtyPort], timeout_s: float,
-                 note: Callable[[float, str], None]) -> None:
+                 note: Callable[[float, str], None], ready: Callable[[], bool] = lambda: True) -> None:
         self.loop, self.lidar_h, self.ports = loop, lidar_h, ports
+        # Whether the navigator has its devices running (DeviceGate.ready): while it sets one up
+        # again (a handshake after a restart), it is not settled, so time cannot run between
+        # one command and the next by how fast this machine answers.
+        self.ready = ready
         self.timeout_s = timeout_s
         self.note = note
         self.tree: NavigatorTree | None = None
@@ -171,6 +175,8 @@ class GapHolds:
 
     def _settled(self) -> bool:
         assert self.tree is not None
+        if not self.ready():
+            return False
         try:
             return self.tree.settled(self.ports)
         except Unobservable as e:

@@ -164,7 +164,7 @@ class Rig:
         # While the horizontal scanner is silent, time holds after each write until the
         # navigator has settled (added after the batch: its flush has written by then).
         self._gaps = GapHolds(self.loop, self.lidar_h, ptys, stall_timeout_s,
-                              lambda t, text: self.rec.log(t, "harness", text))
+                              lambda t, text: self.rec.log(t, "harness", text), lambda: self._gate.ready())
         self.lidar_h_path, self.lidar_v_path = str(self.lidar_h.port.path), str(self.lidar_v.port.path)
         targets = FaultTargets(
             scanners={"lidar_h": ScannerTarget(self.lidar_h.faults, self.view_h),
