@@ -161,15 +161,7 @@ impl HeadingTracker {
         let Some((c, used, _)) = self.choose(max_step) else {
             return self.coast(lines, pred, prev);
         };
-        self.psi = wrap_pi(pred - c);
-        self.initialized = true;
-        self.mark_grid(lines);
-        HeadingUpdate {
-            psi: self.psi,
-            dpsi: wrap_pi(self.psi - prev),
-            lines_used: used,
-            ok: true,
-        }
+        self.accept(lines, pred - c, prev, used, true)
     }
 
     /// Each long enough line votes with its residual to the grid at the predicted heading.

@@ -202,22 +202,33 @@ impl HeadingTracker {
             return self.coast(lines, pred, prev);
         }
         self.belief.update(&self.evidence, p.p_wall);
-        let best = self.belief.best();
-        let c = best;
+        let c = self.belief.best();
         let used = self
             .votes
             .iter()
             .filter(|(r, _)| paper_mod(r - c, self.alpha).abs() < self.outlier)
             .count();
         self.belief.shift(c);
-        self.psi = wrap_pi(pred - c);
+        self.accept(lines, pred - c, prev, used, used > 0)
+    }
+
+    /// The heading corrected to `psi`: the lines on its grid marked, the update reported.
+    pub(super) fn accept(
+        &mut self,
+        lines: &mut [Line],
+        psi: f64,
+        prev: f64,
+        used: usize,
+        ok: bool,
+    ) -> HeadingUpdate {
+        self.psi = wrap_pi(psi);
         self.initialized = true;
         self.mark_grid(lines);
         HeadingUpdate {
             psi: self.psi,
             dpsi: wrap_pi(self.psi - prev),
             lines_used: used,
-            ok: used > 0,
+            ok,
         }
     }
 }
