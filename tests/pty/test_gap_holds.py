@@ -6,30 +6,13 @@ import subprocess
 import sys
 import time
 
+from navigator_children import READER, SPINNER
+
 from emulators.loop import EventLoop, SimClock
 from emulators.pty import OutputBatch, PtyPort
 from emulators.scip.device import ScipDevice
 from harness.devices import GapHolds
 from harness.quiescence import NavigatorTree
-
-READER = """
-import os, select, sys
-fd = os.open(sys.argv[1], os.O_RDWR | os.O_NOCTTY)
-while True:
-    select.select([fd], [], [])
-    os.read(fd, 4096)
-"""
-
-
-SPINNER = """
-import os, sys
-fd = os.open(sys.argv[1], os.O_RDWR | os.O_NOCTTY | os.O_NONBLOCK)
-while True:
-    try:
-        os.read(fd, 4096)
-    except BlockingIOError:
-        pass
-"""
 
 
 def _bench(tmp_path, timeout_s: float = 1.0):

@@ -8,34 +8,10 @@ import sys
 import time
 
 import pytest
+from navigator_children import ANSWERER, SPINNER
 
 from emulators.pty import PtyPort
 from harness.quiescence import NavigatorTree, Unobservable
-
-# Reads whatever arrives, works on it for a random while (busy: it runs, it does not sleep),
-# answers with the bytes it read, and waits again.
-ANSWERER = """
-import os, random, select, sys, time
-fd = os.open(sys.argv[1], os.O_RDWR | os.O_NOCTTY)
-random.seed(1)
-while True:
-    select.select([fd], [], [])
-    data = os.read(fd, 4096)
-    until = time.monotonic() + random.uniform(0.0, 0.01)
-    while time.monotonic() < until:
-        pass
-    os.write(fd, b"<" + data + b">")
-"""
-# Reads without ever blocking.
-SPINNER = """
-import os, sys
-fd = os.open(sys.argv[1], os.O_RDWR | os.O_NOCTTY | os.O_NONBLOCK)
-while True:
-    try:
-        os.read(fd, 4096)
-    except BlockingIOError:
-        pass
-"""
 
 
 def _settle(tree: NavigatorTree, port: PtyPort, wall_s: float = 5.0) -> bytes:
