@@ -196,8 +196,13 @@ pub struct Config {
     /// An axis whose information is below this fraction of the strongest one is unobserved and
     /// follows the velocity prediction (a corridor's long axis).
     pub degeneracy_ratio: f64,
-    /// Time constant of the low-pass filter on differenced positions (velocity), seconds.
+    /// Time constant of the low-pass filter on differenced headings (the heading rate without
+    /// a gyro), seconds.
     pub velocity_tau_s: f64,
+    /// The velocity's Kalman filter: error of the tilt's acceleration model, m/s^2 ...
+    pub velocity_accel_sigma_mps2: f64,
+    /// ... and of one frame's position along a direction its matches observe, metres.
+    pub velocity_position_sigma_m: f64,
     /// Predict with the horizontal acceleration the tilt implies (thrust holding the weight),
     /// so that an axis the walls leave unobserved follows the vehicle instead of coasting.
     pub tilt_acceleration: bool,
@@ -347,6 +352,8 @@ impl Default for Config {
             line_weight_per_m: 1.0,
             degeneracy_ratio: 0.02,
             velocity_tau_s: 0.1,
+            velocity_accel_sigma_mps2: 1.0,
+            velocity_position_sigma_m: 0.02,
             tilt_acceleration: true,
             drag_per_s: 0.3,
             scanner_loss_timeout_s: 0.5,
@@ -418,7 +425,7 @@ impl Config {
     }
 
     /// The keys that must be positive, with their values.
-    fn positive_values(&self) -> [(&'static str, f64); 19] {
+    fn positive_values(&self) -> [(&'static str, f64); 21] {
         [
             ("dense_gate_m", self.dense_gate_m),
             ("dense_cauchy_m", self.dense_cauchy_m),
@@ -428,6 +435,8 @@ impl Config {
             ("point_gate_m", self.point_gate_m),
             ("point_weight_range_m", self.point_weight_range_m),
             ("velocity_tau_s", self.velocity_tau_s),
+            ("velocity_accel_sigma_mps2", self.velocity_accel_sigma_mps2),
+            ("velocity_position_sigma_m", self.velocity_position_sigma_m),
             ("vertical_velocity_tau_s", self.vertical_velocity_tau_s),
             ("scanner_loss_timeout_s", self.scanner_loss_timeout_s),
             ("rpt_xy_e", self.rpt_xy_e),

@@ -15,6 +15,8 @@
 mod coast;
 mod position;
 mod rotation;
+mod velocity;
+mod vertical;
 
 use crate::association::{
     to_map_lines, to_map_points, Associator, Gates, LineMatch, MapLine, MapPoint, PointMatch,
@@ -121,8 +123,8 @@ pub struct Localizer {
     reacquire_sigma: f64,
     /// Time and position of the frames within `dead_reckon_velocity_window_s`, oldest first.
     recent: std::collections::VecDeque<(f64, [f64; 2])>,
-    /// Time of the last frame whose matches observed both directions.
-    observed_both_t: Option<f64>,
+    /// The velocity's filter (`vel` is its velocity after each frame).
+    velocity: velocity::VelocityFilter,
 }
 
 impl Localizer {
@@ -178,7 +180,7 @@ impl Localizer {
             coast: None,
             reacquire_sigma: 0.0,
             recent: std::collections::VecDeque::new(),
-            observed_both_t: None,
+            velocity: velocity::VelocityFilter::new(cfg),
         }
     }
 
@@ -218,7 +220,7 @@ impl Localizer {
             Some(last) if t > last && t - last <= self.cfg.scanner_loss_timeout_s => t - last,
             Some(last) if t > last && self.resume_from_gap(t, att) => 0.0,
             _ => {
-                self.vel = [0.0; 2];
+                self.restart_motion(self.pos, [0.0; 2], 0.0);
                 0.0
             }
         };
@@ -332,40 +334,6 @@ impl Localizer {
         est.lines_matched = lines_matched;
         self.est = est;
         est
-    }
-
-    /// Process one vertical scan; updates the height used by the next estimates.
-    pub fn process_vertical(&mut self, scan: &Scan, att: Attitude) {
-        let r = self.height.process(scan, att.roll, att.pitch);
-        self.height_ok = r.ok;
-        if !r.ok {
-            return; // hold the last height; the flag tells the caller
-        }
-        if let Some(c) = r.ceiling {
-            self.ceiling = Some(r.height + c);
-        }
-        let t = scan.timestamp_s;
-        // The vertical scanner has its own clock: differences of its own stamps only.
-        if let Some(last) = self.last_vertical_t {
-            let dt = t - last;
-            if dt > 0.0
-                && dt
-                    <= self
-                        .cfg
-                        .scanner_loss_timeout_s
-                        .max(2.0 * self.height.period())
-            {
-                let k = dt / (self.cfg.vertical_velocity_tau_s + dt);
-                self.vz += k * ((r.height - self.z) / dt - self.vz);
-            } else {
-                self.vz = 0.0;
-            }
-        }
-        self.last_vertical_t = Some(t);
-        self.z = r.height;
-        self.est.z = self.z;
-        self.est.vz = self.vz;
-        self.est.height_ok = true;
     }
 
     /// The latest estimate (zero pose before the first frame).

@@ -47,6 +47,8 @@ pub struct Solution {
     pub t: [f64; 2],
     /// Number of directions the matches observed (0, 1 or 2); the rest follows `t_pred`.
     pub observed: usize,
+    /// With one direction observed, that direction (unit, map axes).
+    pub axis: [f64; 2],
     pub points_used: usize,
     pub lines_used: usize,
 }
@@ -74,12 +76,13 @@ impl Normal {
     }
 
     /// Solve, holding `t_pred` along directions whose information is below `ratio` of the
-    /// strongest. Eigen-decomposition of the 2x2 by hand.
-    pub(crate) fn solve(&self, t_pred: [f64; 2], ratio: f64) -> ([f64; 2], usize) {
+    /// strongest; the solution, how many directions were observed and, with one, which.
+    /// Eigen-decomposition of the 2x2 by hand.
+    pub(crate) fn solve(&self, t_pred: [f64; 2], ratio: f64) -> ([f64; 2], usize, [f64; 2]) {
         let [a00, a01, a11] = self.a;
         let tr = a00 + a11;
         if tr <= 1e-12 {
-            return (t_pred, 0);
+            return (t_pred, 0, [0.0; 2]);
         }
         let disc = (0.25 * (a00 - a11) * (a00 - a11) + a01 * a01).sqrt();
         let (l1, l2) = (0.5 * tr + disc, 0.5 * tr - disc);
@@ -89,7 +92,7 @@ impl Normal {
                 (a11 * self.b[0] - a01 * self.b[1]) / det,
                 (a00 * self.b[1] - a01 * self.b[0]) / det,
             ];
-            return (t, 2);
+            return (t, 2, [0.0; 2]);
         }
         // Strong eigenvector e1 of A for l1: solve only along it, t = t_pred + s e1.
         let e1 = if a01.abs() > 1e-12 {
@@ -106,7 +109,7 @@ impl Normal {
             a01 * t_pred[0] + a11 * t_pred[1],
         ];
         let s = (e1[0] * (self.b[0] - at[0]) + e1[1] * (self.b[1] - at[1])) / l1;
-        ([t_pred[0] + s * e1[0], t_pred[1] + s * e1[1]], 1)
+        ([t_pred[0] + s * e1[0], t_pred[1] + s * e1[1]], 1, e1)
     }
 }
 
@@ -150,11 +153,12 @@ pub fn solve(
         if np + nl == 0 && gate.is_finite() {
             break;
         }
-        let (tn, observed) = ne.solve(t_pred, w.degeneracy_ratio);
+        let (tn, observed, axis) = ne.solve(t_pred, w.degeneracy_ratio);
         t = tn;
         sol = Solution {
             t,
             observed,
+            axis,
             points_used: np,
             lines_used: nl,
         };

@@ -57,7 +57,7 @@ pub fn refine(
         if n_used < p.min_points {
             return (t0, n_used);
         }
-        let (tn, _) = ne.solve(t, p.degeneracy_ratio);
+        let (tn, _, _) = ne.solve(t, p.degeneracy_ratio);
         if !tn.iter().all(|v| v.is_finite()) {
             return (t0, 0);
         }

@@ -109,9 +109,8 @@ impl Localizer {
         }
         match self.coast.take() {
             Some(s) if Some(s.since) == self.last_t => {
-                self.pos = s.pos;
-                self.vel = s.vel;
                 self.reacquire_sigma = self.coast_sigma(t - s.since);
+                self.restart_motion(s.pos, s.vel, self.reacquire_sigma);
                 true
             }
             _ => false,

@@ -5,7 +5,7 @@ use super::{Attitude, Localizer};
 use crate::association::Gates;
 use crate::config::TranslationMode;
 use crate::modop::wrap_pi;
-use crate::odometry;
+use crate::odometry::{self, Solution};
 use crate::refine::{refine, RefineParams};
 
 impl Localizer {
@@ -20,7 +20,7 @@ impl Localizer {
         if !self.reference.valid {
             return (0, 0);
         }
-        let (v_mid, t_pred) = self.predict(acc, dt);
+        let t_pred = self.predict(acc, dt);
         let sol = self.associate_and_solve(t_pred);
         // Never let a degenerate solve poison the state: fall back to the prediction.
         let t_sol = if sol.t.iter().all(|v| v.is_finite()) {
@@ -35,18 +35,7 @@ impl Localizer {
         };
         let r = &self.reference;
         let new_pos = [r.pos[0] + t_sol[0], r.pos[1] + t_sol[1]];
-        // An axis observed again after frames on the prediction alone (a corridor's axis, seen
-        // by a jamb now and then): its innovation built up over all of them, not over this
-        // frame's dt; taken per dt, one jamb's few centimetres became a few tenths of a m/s
-        // (at 40 Hz) that the next unobserved stretch flew on.
-        let span = match (self.last_t, self.observed_both_t) {
-            (Some(t), Some(t_both)) if sol.observed == 2 => (t - t_both).max(dt),
-            _ => dt,
-        };
-        if sol.observed == 2 {
-            self.observed_both_t = self.last_t;
-        }
-        self.update_velocity(new_pos, acc, v_mid, dt, span);
+        self.update_velocity(new_pos, acc, dt, &sol);
         self.pos = new_pos;
         self.remember_position();
         (sol.points_used, sol.lines_used)
@@ -73,15 +62,15 @@ impl Localizer {
         refine(&self.cur_dense, &self.reference.lines, t_sol, &p).0
     }
 
-    /// Mean velocity over the frame and the predicted translation from the reference.
-    fn predict(&self, acc: [f64; 2], dt: f64) -> ([f64; 2], [f64; 2]) {
+    /// The predicted translation from the reference (the mean velocity over the frame).
+    fn predict(&self, acc: [f64; 2], dt: f64) -> [f64; 2] {
         let v_mid = [
             self.vel[0] + 0.5 * acc[0] * dt,
             self.vel[1] + 0.5 * acc[1] * dt,
         ];
         let pred = [self.pos[0] + v_mid[0] * dt, self.pos[1] + v_mid[1] * dt];
         let r = &self.reference;
-        (v_mid, [pred[0] - r.pos[0], pred[1] - r.pos[1]])
+        [pred[0] - r.pos[0], pred[1] - r.pos[1]]
     }
 
     /// Steps 5-6: pair this frame's features with the reference's, the translation mode's kinds
@@ -122,32 +111,29 @@ impl Localizer {
         )
     }
 
-    /// Integrate the acceleration, correct by the innovation of the mean velocity over the
-    /// frame (without acceleration: a low-pass of differenced positions).
-    /// The innovation is spread over `span` (at least `dt`): the time since the position's
-    /// directions were last all observed.
-    fn update_velocity(
-        &mut self,
-        new_pos: [f64; 2],
-        acc: [f64; 2],
-        v_mid: [f64; 2],
-        dt: f64,
-        span: f64,
-    ) {
+    /// The velocity filter's prediction under the tilt's acceleration, corrected by the frame's
+    /// position along the directions its matches observed (`velocity.rs`).
+    fn update_velocity(&mut self, new_pos: [f64; 2], acc: [f64; 2], dt: f64, sol: &Solution) {
         if self.on_ground() {
             // Resting: differenced positions are noise. A velocity kept from them would be
             // flown on at take-off, when the far end wall drops out of the tilted plane and the
             // corridor's axis follows the prediction alone.
-            self.vel = [0.0; 2];
+            self.restart_motion(new_pos, [0.0; 2], 0.0);
             return;
         }
         if dt > 0.0 {
-            let k = dt / (self.cfg.velocity_tau_s + dt);
-            for i in 0..2 {
-                let innovation = (new_pos[i] - self.pos[i] - v_mid[i] * dt) / span;
-                self.vel[i] += acc[i] * dt + k * innovation;
-            }
+            self.velocity.predict(acc, dt);
+            self.velocity.observe_frame(new_pos, sol.observed, sol.axis);
+            self.vel = self.velocity.velocity();
         }
+    }
+
+    /// Start the motion state again at `pos` with `vel`, the position uncertain by `sigma`
+    /// metres: at rest, after a restart, after a dead-reckoned gap.
+    pub(super) fn restart_motion(&mut self, pos: [f64; 2], vel: [f64; 2], sigma: f64) {
+        self.pos = pos;
+        self.vel = vel;
+        self.velocity.reset(pos, vel, sigma);
     }
 
     /// Keep the reference or make this frame the new one.
