@@ -7,15 +7,18 @@ compiled dependencies, never with anything of the navigator's own crate) and its
 run. The binary is then proved to be the mutant: its hash must differ from the reference's and
 from every other mutant's (a build that handed back a stale binary would otherwise score another
 mutant's symptom). It then flies the battery of `hil preflight` (fixtures/preflight.toml) in the
-battery's order, never a scenario picked for it. A mutant is caught only when a criterion that
-judges the flight against the truth fails (ATE, heading, height, tracking, collision, landing,
-safety, the navigator's exit or answers), not a deviation from the reference's golden: the
-battery must serve implementations whose goldens do not apply. `cargo test` is reported beside
-it, and does not count as a catch.
+battery's order, then the severity sweep at `hil preflight --depth quick`'s depth (every kind
+with a sweep, harness/sweep.py), never a scenario picked for it. On a battery run a mutant is
+caught only when a criterion that judges the flight against the truth fails (ATE, heading,
+height, tracking, collision, landing, safety, the navigator's exit or answers), not a deviation
+from the reference's golden: the battery must serve implementations whose goldens do not apply.
+On a sweep flight, as in the preflight, only an unsafe flight counts (a fault may make the
+mission fail). `cargo test` is reported beside it, and does not count as a catch.
 
 A catch counts only on a run the reference navigator passes (it flies each run a mutant fails, once):
 a run it fails would "catch" every mutant. By default a mutant's battery stops at its first catch (the runs already flying finish);
-`--whole-battery` flies every run and counts how many caught it.
+`--whole-battery` flies every run and counts how many caught it; `--depth battery` leaves the
+sweep out.
 
 `python tests/mutants/run.py [NAME ...] [-j N] [--whole-battery] [--no-cargo-test]` prints the score table (also
 written to runs/mutants.md) and exits non-zero if any mutant survives.
@@ -44,7 +47,9 @@ from harness.fixtures import DEFAULT_NAV, ORTHONAV, find_scenario  # noqa: E402
 from harness.pool import Flight, default_jobs, summarize  # noqa: E402
 from harness.preflight import DEFAULT_BATTERY, load_battery  # noqa: E402
 from harness.run import RunOptions, run_scenario  # noqa: E402
+from harness.safety import UNSAFE  # noqa: E402
 from harness.scenario import Scenario  # noqa: E402
+from harness.sweep import SWEEPS, plan  # noqa: E402
 
 REFERENCE_BUILD = REPO / "nav" / "target" / "release"
 # What of the reference's build a mutant's target directory starts from: the compiled
@@ -124,14 +129,26 @@ def truth_failures(failures: list[tuple[str, str]]) -> list[tuple[str, str]]:
     return [(c, d) for c, d in failures if not c.startswith("golden")]
 
 
-def battery_jobs(nav: str, runs: list[dict], out: Path) -> list[tuple[Scenario, RunOptions]]:
-    """The battery's runs for navigator `nav`, as harness.preflight.run_battery makes them."""
+def judged(f: Flight, sweep: bool) -> list[tuple[str, str]]:
+    """What counts against a flight: its truth criteria on a battery run; on a sweep flight only
+    its safety, as `hil preflight --depth quick` judges it."""
+    if sweep:
+        return [("safety", f.safety)] if f.safety == UNSAFE else []
+    return truth_failures(f.failures)
+
+
+def battery_jobs(nav: str, runs: list[dict], out: Path, depth: str) -> list[tuple[Scenario, RunOptions]]:
+    """The battery's runs for navigator `nav`, as harness.preflight.run_battery makes them, then
+    the sweep's flights at `depth` ("battery": none) as harness.sweep.run_sweep makes them."""
     jobs = []
     for r in runs:
         sc = find_scenario(r["scenario"])
         seed = r.get("seed", sc.seed)
         jobs.append((sc, RunOptions(nav=nav, seed=r.get("seed"), mode=r.get("mode"),
                                     out=out / f"{sc.name}-{seed}", quiet=True)))
+    if depth != "battery":
+        for *_, sc in plan(list(SWEEPS), depth):
+            jobs.append((sc, RunOptions(nav=nav, out=out / "sweep" / sc.name, quiet=True, golden=False)))
     return jobs
 
 
@@ -144,12 +161,16 @@ class Reference:
     one: a catch counts only on a run the reference passes (a run it fails would "catch" every
     mutant)."""
 
-    def __init__(self, runs: list[dict], out: Path) -> None:
-        self.jobs = battery_jobs(DEFAULT_NAV, runs, out)
+    def __init__(self, runs: list[dict], out: Path, depth: str) -> None:
+        self.jobs = battery_jobs(DEFAULT_NAV, runs, out, depth)
+        self.sweep_from = len(runs)  # jobs from here on are the sweep's
         self.flights: dict[int, Flight] = {}
 
+    def judged(self, i: int, f: Flight) -> list[tuple[str, str]]:
+        return judged(f, i >= self.sweep_from)
+
     def passes(self, i: int) -> bool:
-        return i in self.flights and not truth_failures(self.flights[i].failures)
+        return i in self.flights and not self.judged(i, self.flights[i])
 
 
 def fly_battery(jobs: list[tuple[Scenario, RunOptions]], ref: Reference, workers: int,
@@ -161,7 +182,7 @@ def fly_battery(jobs: list[tuple[Scenario, RunOptions]], ref: Reference, workers
     todo = list(range(len(jobs)))
 
     def caught() -> bool:
-        return any(truth_failures(f.failures) and ref.passes(i) for i, f in done.items())
+        return any(ref.judged(i, f) and ref.passes(i) for i, f in done.items())
 
     with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("fork")) as pool:
         flying: dict[Future, tuple[bool, int]] = {}  # (the reference's?, run)
@@ -178,7 +199,7 @@ def fly_battery(jobs: list[tuple[Scenario, RunOptions]], ref: Reference, workers
                     ref.flights[i] = fut.result()
                     continue
                 done[i] = fut.result()
-                if truth_failures(done[i].failures) and i not in ref.flights:
+                if ref.judged(i, done[i]) and i not in ref.flights:
                     flying[pool.submit(_fly, ref.jobs[i])] = (True, i)
     return done
 
@@ -207,12 +228,12 @@ def score(patch: Path, built: Built, hashes: dict[str, str], ref: Reference,
                          f"(sha256 {digest[:12]}): not the mutant")
     hashes[digest] = patch.stem
     template = DEFAULT_NAV.replace(str(ORTHONAV), str(built.exe), 1)
-    jobs = battery_jobs(template, args.runs, built.exe.parent / "battery")
+    jobs = battery_jobs(template, args.runs, built.exe.parent / "battery", args.depth)
     flights = fly_battery(jobs, ref, args.jobs, args.whole_battery)
-    catches = [(i, truth_failures(f.failures)) for i, f in sorted(flights.items()) if ref.passes(i)]
+    catches = [(i, ref.judged(i, f)) for i, f in sorted(flights.items()) if ref.passes(i)]
     catches = [(i, f) for i, f in catches if f]
     void = [Path(f.out).name for i, f in sorted(flights.items())
-            if truth_failures(f.failures) and not ref.passes(i)]
+            if ref.judged(i, f) and not ref.passes(i)]
     first, failed = (flights[catches[0][0]], catches[0][1]) if catches else (None, [])
     return Score(patch.stem, digest, built.cargo_test, first, failed, len(flights), len(catches),
                  len(jobs), built.wall_s, time.monotonic() - t0, void)
@@ -239,6 +260,9 @@ def main(argv: list[str]) -> int:
                     help="battery file (default: the acceptance battery, fixtures/preflight.toml)")
     ap.add_argument("--whole-battery", action="store_true",
                     help="fly every run of the battery, not only until the first catch")
+    ap.add_argument("--depth", choices=["battery", "quick"], default="quick",
+                    help="the preflight depth flown: quick (the battery, then the quick sweep; the "
+                         "default) or battery (the battery only)")
     ap.add_argument("--no-cargo-test", action="store_true",
                     help="skip the patched crate's tests (a quick look; make mutants runs them)")
     args = ap.parse_args(argv)
@@ -261,7 +285,7 @@ def main(argv: list[str]) -> int:
           ProcessPoolExecutor(1, mp_context=mp.get_context("spawn")) as builder):
         builds = [builder.submit(build_in, p, Path(tmp), not args.no_cargo_test) for p in patches]
         try:
-            ref = Reference(args.runs, Path(tmp) / "reference")
+            ref = Reference(args.runs, Path(tmp) / "reference", args.depth)
             for patch, built in zip(patches, builds, strict=True):
                 s = score(patch, built.result(), hashes, ref, args)
                 rows.append(s)
