@@ -89,7 +89,7 @@ def report(sc: Scenario, flights: list[tuple[int, Flight]]) -> tuple[list[str], 
         multiple, floor = RULES[name]
         lines.append(f"  {name:20s} current {current:<8g} worst {worst:<10.3g} rules {rule:<8g} {state}")
         why = f"reference {worst:.3g}, x{multiple:g}" + (f" (floor {floor:g})" if rule == floor else "")
-        paste.append(f"{name} = {rule:g}".ljust(24) + f"# {why}")
+        paste.append(f"{name} = {rule:g}".ljust(23) + f" # {why}")
     return lines + ["  paste:"] + [f"    {p}" for p in paste], ok
 
 
