@@ -47,8 +47,9 @@ SWEEPS: dict[str, Sweep] = {
     "mavlink_loss": Sweep("duration_s", "s", (0.3, 1.0, 2.0, 5.0), (1.0,), (("probability", 1.0),)),
     "mavlink_latency": Sweep("latency_s", "s", (0.02, 0.05, 0.1, 0.3), (0.05,), (("duration_s", 5.0),)),
     "wind": Sweep("velocity", "m/s", ([0.2, 0.0, 0.0], [0.5, 0.0, 0.0], [1.0, 0.0, 0.0]), ([0.5, 0.0, 0.0],)),
-    "shove": Sweep("dv", "m/s", ([0.3, 0.0, 0.0], [0.6, 0.0, 0.0], [1.0, 0.0, 0.0], [2.0, 0.0, 0.0]),
-                   ([0.6, 0.0, 0.0],)),
+    # 0.3, 0.6, 1 and 2 m/s at the vehicle's 1.5 kg.
+    "shove": Sweep("impulse_ns", "N s", ([0.45, 0.0, 0.0], [0.9, 0.0, 0.0], [1.5, 0.0, 0.0],
+                                         [3.0, 0.0, 0.0]), ([0.9, 0.0, 0.0],)),
     "force_yaw": Sweep("delta_deg", "deg", (5.0, 15.0, 30.0, 44.0), (15.0,)),
 }
 DEPTHS = ("quick", "full")

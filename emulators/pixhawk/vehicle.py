@@ -46,8 +46,10 @@ def wrap_pi(a: float) -> float:
 
 @dataclass
 class AirframeParams:
-    """Figures of a small indoor quadrotor (about 1.5 kg)."""
+    """Figures of a small indoor quadrotor. The model is per unit mass (accelerations, drag per
+    mass); the mass itself turns an impulse into a change of velocity."""
 
+    mass_kg: float = 1.5
     dt: float = 1.0 / 250.0
     tilt_tau_s: float = 0.1  # attitude response time constant
     tilt_max_rad: float = math.radians(35.0)
@@ -146,8 +148,14 @@ class Vehicle(LoopDevice):
 
     # --- harness hooks ---------------------------------------------------------------------
 
+    def push(self, impulse_ns: tuple[float, float, float]) -> None:
+        """An impulse (N s, ENU), such as a person's push or a bump: a velocity change of the
+        impulse over the mass, at once."""
+        m = self.p.mass_kg
+        self.shove((impulse_ns[0] / m, impulse_ns[1] / m, impulse_ns[2] / m))
+
     def shove(self, dv: tuple[float, float, float]) -> None:
-        """An impulse: add `dv` (m/s, ENU) to the velocity at once."""
+        """Add `dv` (m/s, ENU) to the velocity at once."""
         self.state.vel = self.state.vel + np.asarray(dv, float)
         if dv[2] > 0 or (self.state.on_ground and np.hypot(dv[0], dv[1]) > 0):
             self.state.on_ground = self.state.pos[2] <= self.ground_z + 1e-6 and dv[2] <= 0

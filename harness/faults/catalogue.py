@@ -34,9 +34,14 @@ class Key:
     type: type | tuple[type, ...]
     default: Any = None
     choices: tuple[Any, ...] = ()  # where only some values make sense
+    length: int = 0  # a list of this many numbers (a vector), where not 0
 
 
 REQUIRED = object()
+# Keys a kind once took, and what to write instead: an old scenario gets an error that says so.
+REPLACED = {("shove", "dv"): "a shove is an impulse now: `impulse_ns` = [x, y, z] in N s (world), "
+                             "the velocity change times the vehicle's mass (1.5 kg: dv 0.5 m/s is "
+                             "0.75 N s)"}
 
 
 @dataclass
@@ -252,14 +257,16 @@ def _inject_failure(p: dict[str, Any], t: FaultTargets, now: float) -> None:
 # --- the vehicle -----------------------------------------------------------------------------
 
 @kind("wind", "vehicle", "air velocity [x, y, z] m/s (world) from now on",
-      velocity=Key(list, [0.0, 0.0, 0.0]))
+      velocity=Key(list, [0.0, 0.0, 0.0], length=3))
 def _wind(p: dict[str, Any], t: FaultTargets, now: float) -> None:
     t.vehicle.set_wind(tuple(float(v) for v in p["velocity"]))
 
 
-@kind("shove", "vehicle", "a sudden velocity change [x, y, z] m/s (world)", dv=Key(list, [0.5, 0.0, 0.0]))
+@kind("shove", "vehicle", "an impulse [x, y, z] N s (world) at once: a push or a bump; the "
+      "velocity changes by it over the vehicle's mass", impulse_ns=Key(list, [0.75, 0.0, 0.0], length=3))
 def _shove(p: dict[str, Any], t: FaultTargets, now: float) -> None:
-    t.vehicle.shove(tuple(float(v) for v in p["dv"]))
+    x, y, z = (float(v) for v in p["impulse_ns"])
+    t.vehicle.push((x, y, z))
 
 
 @kind("force_yaw", "vehicle", "the vehicle is turned by `delta_deg` at once", delta_deg=Key(NUMBER, 30.0))
@@ -282,10 +289,16 @@ def validate(entry: dict[str, Any], where: str) -> tuple[str, float, dict[str, A
     for k, v in entry.items():
         if k in ("kind", "at_s", "seed"):
             continue
+        if (name, k) in REPLACED:
+            raise FaultError(f"{where}: key {k!r} of a {name} fault is no longer taken: {REPLACED[name, k]}")
         if k not in allowed:
             raise FaultError(f"{where}: key {k!r} is not valid for a {name} fault; expected {', '.join(allowed) or 'none'}")
         if not isinstance(v, allowed[k].type):
             raise FaultError(f"{where}: key {k!r} of a {name} fault has the wrong type {type(v).__name__}")
+        if allowed[k].length and not (len(v) == allowed[k].length
+                                      and all(isinstance(x, int | float) for x in v)):
+            raise FaultError(f"{where}: key {k!r} of a {name} fault must be {allowed[k].length} numbers, "
+                             f"found {v!r}")
         if allowed[k].choices and v not in allowed[k].choices:
             raise FaultError(f"{where}: key {k!r} of a {name} fault is {v!r}; expected one of "
                              f"{', '.join(map(str, allowed[k].choices))}")

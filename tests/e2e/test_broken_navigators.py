@@ -89,6 +89,17 @@ def test_bad_fault_is_a_usage_error(tmp_path):
         run_scenario(sc, RunOptions(nav="true", out=tmp_path, quiet=True))
 
 
+def test_a_shove_takes_an_impulse_and_the_old_velocity_key_says_what_to_write():
+    from harness.faults import FaultError, validate
+
+    assert validate({"kind": "shove", "at_s": 1.0, "impulse_ns": [0, 0.75, 0]}, "s")[2] == {
+        "impulse_ns": [0, 0.75, 0]}
+    with pytest.raises(FaultError, match=r"key 'dv' of a shove fault is no longer taken: .*`impulse_ns`"):
+        validate({"kind": "shove", "at_s": 1.0, "dv": [0.5, 0, 0]}, "s")
+    with pytest.raises(FaultError, match=r"key 'impulse_ns' of a shove fault must be 3 numbers"):
+        validate({"kind": "shove", "at_s": 1.0, "impulse_ns": [0.5, 0]}, "s")
+
+
 def test_faults_doc_lists_every_kind():
     from harness.faults import CATALOGUE
 

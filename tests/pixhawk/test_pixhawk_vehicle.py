@@ -92,6 +92,15 @@ def test_wind_pushes_and_shove_kicks():
     assert v.state.vel[1] > 0.9
 
 
+def test_a_push_is_an_impulse_over_the_mass():
+    light, heavy = _airborne(), _airborne()
+    heavy.p.mass_kg = 3.0
+    light.push((0.0, 0.75, 0.0))
+    heavy.push((0.0, 0.75, 0.0))
+    assert light.state.vel[1] == 0.75 / light.p.mass_kg  # 0.5 m/s at the default 1.5 kg
+    assert heavy.state.vel[1] == 0.25
+
+
 def test_collision_reported_once_through_the_callback():
     hits: list[tuple[str, float]] = []
     v = _airborne()
