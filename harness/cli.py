@@ -1,7 +1,9 @@
 """`hil`: run a scenario, the pre-flight battery, the devices alone, replays, reports, goldens.
 
 Exit status: 0 when every criterion passes, 1 when any fails, 2 for usage or configuration errors,
-3 for a replayed log that has no reference to be judged against (UNSCORED), 130 after Ctrl-C.
+3 for a replayed log that has no reference to be judged against (UNSCORED), 130 after Ctrl-C
+(SIGINT) and 143 after SIGTERM: every flight ended, every navigator and device with it, what was
+recorded kept.
 """
 
 from __future__ import annotations
@@ -21,7 +23,7 @@ from harness.commands import (
     run,
     sweep,
 )
-from harness.errors import EXIT_FAIL, EXIT_INTERRUPTED, EXIT_USAGE, UsageError
+from harness.errors import EXIT_FAIL, EXIT_USAGE, UsageError
 
 # In the order `hil --help` lists them.
 COMMANDS = (run, preflight, sweep, fuzz, devices, replay, replay_log, report, golden)
@@ -53,8 +55,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f"hil: {e}", file=sys.stderr)
         return EXIT_FAIL
     except KeyboardInterrupt:
-        print("hil: interrupted", file=sys.stderr)
-        return EXIT_INTERRUPTED
+        print(f"hil: interrupted by {interrupt.description()}: every flight and navigator ended, "
+              "recordings kept", file=sys.stderr)
+        return interrupt.exit_status()
 
 
 if __name__ == "__main__":

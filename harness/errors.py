@@ -1,13 +1,13 @@
 """The harness's exit statuses and the error that maps to "bad usage".
 
 Every command ends with one of these statuses; a `UsageError` (a bad argument, scenario, fault or
-battery) is reported in one line and ends with `EXIT_USAGE`.
+battery) is reported in one line and ends with `EXIT_USAGE`. After a signal the status is 128 plus
+its number (harness/interrupt.py).
 """
 
 from __future__ import annotations
 
 EXIT_PASS, EXIT_FAIL, EXIT_USAGE = 0, 1, 2
-EXIT_INTERRUPTED = 130
 
 
 class UsageError(Exception):

@@ -1,18 +1,43 @@
 """The navigator under test as a child process: started from a command template in its own
-process group, its output kept in files, always ended (the whole group) when the run ends."""
+process group, its output kept in files, always ended (the whole group) when the run ends.
+
+On Linux the navigator also gets SIGKILL the moment the process that started it dies, however
+it dies (`die_with_parent`): a battery's worker killed outright leaves no navigator flying on,
+holding its serial devices. The group kill covers what the navigator started itself.
+"""
 
 from __future__ import annotations
 
+import ctypes
 import os
 import shlex
 import shutil
 import signal
 import subprocess
-from collections.abc import Mapping
+import sys
+from collections.abc import Callable, Mapping
 from pathlib import Path
 
 PLACEHOLDERS = ("lidar_h", "lidar_v", "mavlink", "mission", "alpha", "rate", "estimate_only",
                 "workdir")
+
+
+PR_SET_PDEATHSIG = 1  # prctl(2)
+_LIBC = ctypes.CDLL(None, use_errno=True) if sys.platform == "linux" else None
+
+
+def die_with_parent(sig: int, parent: int) -> None:
+    """This process gets `sig` when its parent (the thread that started it) dies; if `parent`
+    is already gone, it raises ChildProcessError at once (the signal would never come)."""
+    if _LIBC is not None and _LIBC.prctl(PR_SET_PDEATHSIG, int(sig), 0, 0, 0) != 0:
+        raise OSError(ctypes.get_errno(), "prctl(PR_SET_PDEATHSIG)")
+    if os.getppid() != parent:
+        raise ChildProcessError(f"parent {parent} ended before this process was set up")
+
+
+def _killed_with(parent: int) -> Callable[[], None]:
+    # Runs in the child between fork and exec: nothing but a system call and a pid check.
+    return lambda: die_with_parent(signal.SIGKILL, parent)
 
 
 class NavigatorError(Exception):
@@ -70,6 +95,7 @@ class NavProcess:
                     env=env,
                     cwd=self.workdir,
                     start_new_session=True,  # its own process group: we end all of it
+                    preexec_fn=_killed_with(os.getpid()),
                 )
             except OSError as e:
                 raise NavigatorError(f"navigator failed to start: {e} (command: {self.command_line})") from None
