@@ -28,7 +28,6 @@ from __future__ import annotations
 
 import argparse
 import hashlib
-import multiprocessing as mp
 import os
 import re
 import shutil
@@ -36,17 +35,18 @@ import subprocess
 import sys
 import tempfile
 import time
-from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from concurrent.futures import FIRST_COMPLETED, Future, wait
 from dataclasses import dataclass
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(REPO))
 
+from harness import interrupt  # noqa: E402
 from harness.fixtures import DEFAULT_NAV, ORTHONAV, find_scenario  # noqa: E402
-from harness.pool import Flight, default_jobs, summarize  # noqa: E402
+from harness.pool import Flight, default_jobs, fly, workers  # noqa: E402
 from harness.preflight import DEFAULT_BATTERY, load_battery  # noqa: E402
-from harness.run import RunOptions, run_scenario  # noqa: E402
+from harness.run import RunOptions  # noqa: E402
 from harness.safety import UNSAFE  # noqa: E402
 from harness.scenario import Scenario  # noqa: E402
 from harness.sweep import SWEEPS, plan  # noqa: E402
@@ -152,10 +152,6 @@ def battery_jobs(nav: str, runs: list[dict], out: Path, depth: str) -> list[tupl
     return jobs
 
 
-def _fly(job: tuple[Scenario, RunOptions]) -> Flight:
-    return summarize(run_scenario(*job))
-
-
 class Reference:
     """The reference navigator's flights of the battery's runs, flown when a mutant first fails
     one: a catch counts only on a run the reference passes (a run it fails would "catch" every
@@ -173,9 +169,9 @@ class Reference:
         return i in self.flights and not self.judged(i, self.flights[i])
 
 
-def fly_battery(jobs: list[tuple[Scenario, RunOptions]], ref: Reference, workers: int,
+def fly_battery(jobs: list[tuple[Scenario, RunOptions]], ref: Reference, n_workers: int,
                 whole: bool) -> dict[int, Flight]:
-    """The battery's runs in order, `workers` at a time, and the reference on each run the
+    """The battery's runs in order, `n_workers` at a time, and the reference on each run the
     mutant fails; unless `whole`, no run is started once one has caught the mutant. The
     mutant's flights by their index in the battery."""
     done: dict[int, Flight] = {}
@@ -184,12 +180,12 @@ def fly_battery(jobs: list[tuple[Scenario, RunOptions]], ref: Reference, workers
     def caught() -> bool:
         return any(ref.judged(i, f) and ref.passes(i) for i, f in done.items())
 
-    with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("fork")) as pool:
+    with workers(n_workers) as pool:
         flying: dict[Future, tuple[bool, int]] = {}  # (the reference's?, run)
         while todo or flying:
-            while todo and len(flying) < workers and (whole or not caught()):
+            while todo and len(flying) < n_workers and (whole or not caught()):
                 i = todo.pop(0)
-                flying[pool.submit(_fly, jobs[i])] = (False, i)
+                flying[pool.submit(fly, jobs[i])] = (False, i)
             if not flying:
                 break
             finished, _ = wait(flying, return_when=FIRST_COMPLETED)
@@ -200,7 +196,7 @@ def fly_battery(jobs: list[tuple[Scenario, RunOptions]], ref: Reference, workers
                     continue
                 done[i] = fut.result()
                 if ref.judged(i, done[i]) and i not in ref.flights:
-                    flying[pool.submit(_fly, ref.jobs[i])] = (True, i)
+                    flying[pool.submit(fly, ref.jobs[i])] = (True, i)
     return done
 
 
@@ -266,6 +262,16 @@ def main(argv: list[str]) -> int:
     ap.add_argument("--no-cargo-test", action="store_true",
                     help="skip the patched crate's tests (a quick look; make mutants runs them)")
     args = ap.parse_args(argv)
+    interrupt.install()
+    try:
+        return score_all(args)
+    except KeyboardInterrupt:
+        print(f"mutants: interrupted by {interrupt.description()}: every build, flight and "
+              "navigator ended", file=sys.stderr)
+        return interrupt.exit_status()
+
+
+def score_all(args: argparse.Namespace) -> int:
     # Read once: every mutant and the reference fly the same runs, whatever changes meanwhile.
     args.runs = load_battery(args.battery)
     patches = sorted(Path(__file__).parent.glob("*.patch"))
@@ -280,21 +286,18 @@ def main(argv: list[str]) -> int:
     rows: list[Score] = []
     hashes = {sha256(ORTHONAV): "the reference"}
     # The next mutants build, one at a time in a process of their own, while the current one
-    # flies its battery.
+    # flies its battery. The builder is a process group of its own: cargo and rustc end with it
+    # (and it with this process, however that ends).
     with (tempfile.TemporaryDirectory(prefix="hil-mutants-") as tmp,
-          ProcessPoolExecutor(1, mp_context=mp.get_context("spawn")) as builder):
+          workers(1, "spawn", own_group=True) as builder):
         builds = [builder.submit(build_in, p, Path(tmp), not args.no_cargo_test) for p in patches]
-        try:
-            ref = Reference(args.runs, Path(tmp) / "reference", args.depth)
-            for patch, built in zip(patches, builds, strict=True):
-                s = score(patch, built.result(), hashes, ref, args)
-                rows.append(s)
-                print(f"{s.name}: {'CAUGHT' if s.caught else 'SURVIVED'} [{s.digest[:12]}] "
-                      f"cargo test {s.cargo_test}; {describe(s)} (build {s.build_s:.0f} s, "
-                      f"battery {s.battery_s:.0f} s)", flush=True)
-        finally:
-            for b in builds:
-                b.cancel()
+        ref = Reference(args.runs, Path(tmp) / "reference", args.depth)
+        for patch, built in zip(patches, builds, strict=True):
+            s = score(patch, built.result(), hashes, ref, args)
+            rows.append(s)
+            print(f"{s.name}: {'CAUGHT' if s.caught else 'SURVIVED'} [{s.digest[:12]}] "
+                  f"cargo test {s.cargo_test}; {describe(s)} (build {s.build_s:.0f} s, "
+                  f"battery {s.battery_s:.0f} s)", flush=True)
     wall = time.monotonic() - t0
     n_caught = sum(r.caught is not None for r in rows)
     print(f"\nmutants caught by the standard battery: {n_caught}/{len(rows)} in {wall:.0f} s wall")
