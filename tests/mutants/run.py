@@ -1,10 +1,10 @@
 """`make mutants`: does the standard acceptance battery catch a broken navigator?
 
 Each `*.patch` here is a realistic bug against `nav/` (made with `diff -u`, paths from the
-repository root; its first line says what it breaks). For each, the navigator is copied to a
-scratch folder, patched, built in a target directory of its own (seeded with the reference's
-compiled dependencies, never with anything of the navigator's own crate) and its `cargo test`
-run. The binary is then proved to be the mutant: its hash must differ from the reference's and
+repository root; its first line says what it breaks). For each, the navigator is copied afresh
+to one scratch folder (every file newer than the last build), patched, built in the mutants'
+one target directory (seeded once with the reference's compiled dependencies, never with
+anything of the navigator's own crate) and its `cargo test` run. The binary is then proved to be the mutant: its hash must differ from the reference's and
 from every other mutant's (a build that handed back a stale binary would otherwise score another
 mutant's symptom). It then flies the battery of `hil preflight` (fixtures/preflight.toml) in the
 battery's order, then the severity sweep at `hil preflight --depth quick`'s depth (every kind
@@ -96,22 +96,35 @@ def cargo(args: list[str], crate: Path, target: Path) -> subprocess.CompletedPro
                           capture_output=True, text=True)
 
 
-def build(patch: Path, scratch: Path, target: Path, tests: bool) -> tuple[Path, str]:
-    """The mutant's binary, and what its `cargo test` said (unless `tests` is false)."""
-    shutil.copytree(REPO / "nav", scratch / "nav", ignore=shutil.ignore_patterns("target"))
-    # The crate's tests read the SCIP exchange vectors from the repository.
-    shutil.copytree(REPO / "tests" / "vectors", scratch / "tests" / "vectors")
-    r = subprocess.run(["patch", "-p1", "-s", "-d", str(scratch), "-i", str(patch)], capture_output=True, text=True)
+def build(patch: Path, tmp: Path, tests: bool) -> tuple[Path, str]:
+    """The mutant's binary, and what its `cargo test` said (unless `tests` is false).
+
+    Every mutant builds from a fresh copy of nav/ at one path (`tmp/src/nav`) into one target
+    directory (`tmp/target`): cargo compiles the dependencies once, and the build scripts'
+    output paths stay valid (a target directory per mutant rebuilt them all, minutes each). The
+    copy gives every file a new time, later than the previous mutant's build, so cargo rebuilds
+    the crate itself: a copy that kept the files' times is how a stale binary came back before.
+    The binary's hash is proved against the others' all the same (`score`)."""
+    src, target = tmp / "src", tmp / "target"
+    if (src / "nav").exists():
+        shutil.rmtree(src / "nav")
+    shutil.copytree(REPO / "nav", src / "nav", ignore=shutil.ignore_patterns("target"),
+                    copy_function=shutil.copy)  # new times, not the repository's
+    if not (src / "tests" / "vectors").exists():
+        # The crate's tests read the SCIP exchange vectors from the repository.
+        shutil.copytree(REPO / "tests" / "vectors", src / "tests" / "vectors")
+    r = subprocess.run(["patch", "-p1", "-s", "-d", str(src), "-i", str(patch)], capture_output=True, text=True)
     if r.returncode != 0:
         raise SystemExit(f"{patch.name}: does not apply to nav/: {r.stdout}{r.stderr}")
-    seed_target(target)
-    r = cargo(["build", "--bin", "orthonav"], scratch / "nav", target)
+    if not target.exists():
+        seed_target(target)
+    r = cargo(["build", "--bin", "orthonav"], src / "nav", target)
     if r.returncode != 0:
         raise SystemExit(f"{patch.name}: does not build:\n{r.stderr[-3000:]}")
-    exe = scratch / "orthonav"
+    (tmp / patch.stem).mkdir()
+    exe = tmp / patch.stem / "orthonav"
     shutil.copy2(target / "release" / "orthonav", exe)
-    said = test_summary(cargo(["test", "--no-fail-fast"], scratch / "nav", target)) if tests else "not run"
-    shutil.rmtree(target)  # a gigabyte each; the binary is kept
+    said = test_summary(cargo(["test", "--no-fail-fast"], src / "nav", target)) if tests else "not run"
     return exe, said
 
 
@@ -209,9 +222,7 @@ class Built:
 
 def build_in(patch: Path, tmp: Path, tests: bool) -> Built:
     t0 = time.monotonic()
-    scratch = tmp / patch.stem
-    scratch.mkdir()
-    exe, said = build(patch, scratch, tmp / "target" / patch.stem, tests)
+    exe, said = build(patch, tmp, tests)
     return Built(exe, said, time.monotonic() - t0)
 
 
