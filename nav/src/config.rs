@@ -242,6 +242,30 @@ pub struct Config {
     /// own for EKF2_NOAID_TOUT). On by default: without it a 2 s gap at cruise lands the
     /// vehicle (docs/METHOD_NOTES.md, "Scanner gaps").
     pub coast_vision: bool,
+    /// Judge the localization each frame and stop trusting it when it fails (beyond the paper,
+    /// `nav/src/integrity.rs`): the flight then brakes on the pose dead-reckoned from the last
+    /// trusted frame, holds and lands in place unless trust comes back.
+    pub integrity: bool,
+    /// Least share of the scan's valid beams on lines of `heading_min_line_m` or longer.
+    pub integrity_min_line_share: f64,
+    /// Below this share of beams on lines, their point-weighted rms may not exceed
+    /// `integrity_max_line_rms_m` (metres): range noise scatters and bends, missing beams only
+    /// shorten.
+    pub integrity_noisy_line_share: f64,
+    pub integrity_max_line_rms_m: f64,
+    /// A heading change the gyro did not see is trusted up to alpha/2 less this, degrees
+    /// (nearer the alias limit it cannot be told from its alias).
+    pub integrity_alias_margin_deg: f64,
+    /// Largest jump of the position from the last trusted frame's prediction, metres (plus
+    /// half `max_accel_xy_mps2` times the interval squared).
+    pub integrity_max_jump_m: f64,
+    /// After distrust, a pose within this of the dead-reckoned one (or three of its sigmas)
+    /// may be trusted again, metres ...
+    pub integrity_recover_m: f64,
+    /// ... with its heading within this of the dead-reckoned one, degrees ...
+    pub integrity_recover_deg: f64,
+    /// ... for this long, every frame passing, seconds.
+    pub integrity_recover_s: f64,
 
     // --- step 8: height ---
     /// Lines within this of horizontal may be floor, degrees.
@@ -365,6 +389,15 @@ impl Default for Config {
             reacquire_gate_max_m: 0.6,
             dead_reckon_max_sigma_m: 0.5,
             coast_vision: true,
+            integrity: true,
+            integrity_min_line_share: 0.1,
+            integrity_noisy_line_share: 0.5,
+            integrity_max_line_rms_m: 0.04,
+            integrity_alias_margin_deg: 5.0,
+            integrity_max_jump_m: 0.3,
+            integrity_recover_m: 0.15,
+            integrity_recover_deg: 10.0,
+            integrity_recover_s: 1.0,
             floor_max_tilt_deg: 8.0,
             floor_group_m: 0.10,
             floor_min_length_m: 0.2,
@@ -452,8 +485,16 @@ impl Config {
     }
 
     /// The keys that must not be negative, with their values.
-    fn non_negative_values(&self) -> [(&'static str, f64); 42] {
+    fn non_negative_values(&self) -> [(&'static str, f64); 50] {
         [
+            ("integrity_min_line_share", self.integrity_min_line_share),
+            ("integrity_max_line_rms_m", self.integrity_max_line_rms_m),
+            ("integrity_alias_margin_deg", self.integrity_alias_margin_deg),
+            ("integrity_max_jump_m", self.integrity_max_jump_m),
+            ("integrity_recover_m", self.integrity_recover_m),
+            ("integrity_noisy_line_share", self.integrity_noisy_line_share),
+            ("integrity_recover_deg", self.integrity_recover_deg),
+            ("integrity_recover_s", self.integrity_recover_s),
             ("turn_max_deg", self.turn_max_deg),
             ("turn_offset_gate_m", self.turn_offset_gate_m),
             ("dead_reckon_max_s", self.dead_reckon_max_s),

@@ -2,8 +2,8 @@
 //! The binary (`main.rs` and `app/`) wraps it with the serial devices and the command line.
 //!
 //! Dependencies point one way, in the order of the method: scan -> line_fit -> segmentation ->
-//! lines -> heading -> association -> odometry -> refine -> localizer -> control/reference ->
-//! flight.
+//! lines -> heading -> association -> odometry -> refine -> localizer -> integrity ->
+//! control/reference -> flight.
 
 pub mod association; // point and line association
 pub mod autopilot_input; // the autopilot's MAVLink messages, bytes in, status out
@@ -12,6 +12,7 @@ pub mod control; // RPT outer loop
 pub mod flight; // mission sequencing as a pure state machine
 pub mod heading; // rotation tracking on the alpha grid
 pub mod height; // height from the vertical scanner
+pub mod integrity; // whether this frame's localization can be trusted, and what to fly on if not
 pub mod line_fit; // the orthogonal least-squares line in Hesse form
 pub mod lines; // end points, corners, occlusion flags
 pub mod localizer; // one frame: the steps above glued together

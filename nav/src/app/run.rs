@@ -9,6 +9,7 @@
 //! poll(2) and paces reconnection.
 
 mod frame;
+mod trust;
 
 use super::autopilot::Autopilot;
 use super::cli::Setup;
@@ -19,6 +20,7 @@ use super::timeline::Timeline;
 use orthonav::config::Config;
 use orthonav::control::Rpt;
 use orthonav::flight::{Flight, FlightConfig, MethodGuidance};
+use orthonav::integrity::Integrity;
 use orthonav::localizer::Localizer;
 use orthonav::scan::Scan;
 use std::fs::File;
@@ -100,6 +102,8 @@ struct Navigator {
     last_wait_note: Instant,
     frames: u64,
     cost: FrameCost,
+    /// The judgement of the localization the flight relies on (`None`: off, or localize only).
+    integrity: Option<Integrity>,
 }
 
 impl Navigator {
@@ -159,6 +163,7 @@ impl Navigator {
                 ""
             }
         );
+        let integrity = (config.integrity && !args.localize_only).then(|| Integrity::new(&config));
         Ok(Navigator {
             link_path: link.path,
             config,
@@ -178,6 +183,7 @@ impl Navigator {
             last_wait_note: start,
             frames: 0,
             cost: FrameCost::new(),
+            integrity,
         })
     }
 

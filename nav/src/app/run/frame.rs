@@ -46,16 +46,17 @@ impl Navigator {
         }
         self.dead_reckon(t);
         let est = self.localize(&scan, att, t);
+        let flown = self.judge(&scan, att, est);
         self.frames += 1;
         self.sync_clocks(t);
         heartbeat_if_due(&mut self.autopilot, &mut self.next_heartbeat, t);
         let send = self
             .autopilot
-            .send_vision(t, &est, self.autopilot.input.attitude);
+            .send_vision(t, &flown.belief, self.autopilot.input.attitude);
         if let Some(f) = self.flight.as_mut() {
             f.set_coast(None);
         }
-        let step = self.flight_step(t, Some(&est));
+        let step = self.flight_step(t, flown.flight.as_ref());
         self.last_step_t = t;
         let sent = send.and_then(|_| match &step {
             Some(o) => act(&mut self.autopilot, t, o),
@@ -63,7 +64,7 @@ impl Navigator {
         });
         // The trajectory line goes first: once a lockstep harness has the estimate, the file
         // already holds it.
-        self.write_trajectory(t, &est)?;
+        self.write_trajectory(t, &flown.belief)?;
         if let Err(e) = sent.and_then(|_| self.autopilot.end_frame()) {
             return Err(self.link_failed("write", e));
         }
@@ -110,6 +111,9 @@ impl Navigator {
             let ts = boot + off;
             if ts < until {
                 tr.localizer.propagate(ts, att);
+                if let Some(i) = self.integrity.as_mut() {
+                    i.gyro_sample(ts, att.yaw_rate);
+                }
             }
         }
     }
