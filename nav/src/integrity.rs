@@ -127,6 +127,8 @@ pub struct Integrity {
     /// The yaw rate integrated (map sense), radians; the last rate and its time.
     gyro_psi: f64,
     gyro_at: Option<(f64, f64)>,
+    /// The distrust came from the heading: the reckoning's heading is unknown too.
+    heading_lost: bool,
     /// Since when the frames have passed and agreed with the reckoning, while distrusted.
     agreeing_since: Option<f64>,
     /// Time and position of the trusted frames within the velocity window.
@@ -145,6 +147,7 @@ impl Integrity {
             gyro_psi: 0.0,
             gyro_at: None,
             agreeing_since: None,
+            heading_lost: false,
             recent: VecDeque::new(),
             reckoning: None,
             figures: Figures::default(),
@@ -169,6 +172,9 @@ impl Integrity {
             (false, Some(why)) => {
                 let start = self.anchor.map(|(a, _)| Reckoning::start(&a, self.mean_velocity(&a)));
                 self.reckoning = start;
+                // A turn the gyro did not see leaves the heading unknown: the tilt's
+                // acceleration cannot be put in the map, nor brakes be aimed.
+                self.heading_lost = self.figures.heading_dev > self.p.max_heading_dev;
                 let (belief, fly) = self.advance(ev);
                 Trust::Distrusted {
                     belief,
@@ -282,7 +288,8 @@ impl Integrity {
         };
         let yaw = wrap_pi(a.yaw + self.gyro_psi - gyro_a);
         r.advance(ev.est.t, ev.att, yaw, (ev.est.z, ev.est.height_ok), &self.p.reckon);
-        (r.est, r.sigma(&self.p.reckon) <= self.max_sigma_m)
+        let fly = !self.heading_lost && r.sigma(&self.p.reckon) <= self.max_sigma_m;
+        (r.est, fly)
     }
 
     fn agrees_with_reckoning(&self, e: &Estimate) -> bool {

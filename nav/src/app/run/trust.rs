@@ -34,20 +34,6 @@ impl Navigator {
             att,
         };
         let trust = integrity.judge(&ev);
-        if std::env::var_os("ORTHONAV_INTEGRITY_TRACE").is_some() {
-            let f = integrity.figures;
-            eprintln!(
-                "trace {:.3} yaw {:.2} share {:.3} rms {:.4} matches {} dev {:.2} jump {:.3} {}",
-                est.t,
-                est.yaw.to_degrees(),
-                f.line_share,
-                f.line_rms_m,
-                f.matches,
-                f.heading_dev.to_degrees(),
-                f.jump_m,
-                if integrity.trusted() { "T" } else { "D" }
-            );
-        }
         match trust {
             Trust::Trusted => {
                 if !was_trusted {
