@@ -489,10 +489,16 @@ impl Config {
         [
             ("integrity_min_line_share", self.integrity_min_line_share),
             ("integrity_max_line_rms_m", self.integrity_max_line_rms_m),
-            ("integrity_alias_margin_deg", self.integrity_alias_margin_deg),
+            (
+                "integrity_alias_margin_deg",
+                self.integrity_alias_margin_deg,
+            ),
             ("integrity_max_jump_m", self.integrity_max_jump_m),
             ("integrity_recover_m", self.integrity_recover_m),
-            ("integrity_noisy_line_share", self.integrity_noisy_line_share),
+            (
+                "integrity_noisy_line_share",
+                self.integrity_noisy_line_share,
+            ),
             ("integrity_recover_deg", self.integrity_recover_deg),
             ("integrity_recover_s", self.integrity_recover_s),
             ("turn_max_deg", self.turn_max_deg),

@@ -170,7 +170,9 @@ impl Integrity {
                 Trust::Trusted
             }
             (false, Some(why)) => {
-                let start = self.anchor.map(|(a, _)| Reckoning::start(&a, self.mean_velocity(&a)));
+                let start = self
+                    .anchor
+                    .map(|(a, _)| Reckoning::start(&a, self.mean_velocity(&a)));
                 self.reckoning = start;
                 // A turn the gyro did not see leaves the heading unknown: the tilt's
                 // acceleration cannot be put in the map, nor brakes be aimed.
@@ -227,7 +229,11 @@ impl Integrity {
         };
         Figures {
             line_share: on_lines as f64 / ev.valid_beams.max(1) as f64,
-            line_rms_m: if on_lines > 0 { (sq / on_lines as f64).sqrt() } else { 0.0 },
+            line_rms_m: if on_lines > 0 {
+                (sq / on_lines as f64).sqrt()
+            } else {
+                0.0
+            },
             matches: e.points_matched + e.lines_matched,
             heading_dev,
             jump_m,
@@ -254,7 +260,10 @@ impl Integrity {
     fn failed_check(&self, f: &Figures) -> Option<String> {
         let p = &self.p;
         if f.line_share < p.min_line_share {
-            Some(format!("{:.0} % of the beams on lines", 100.0 * f.line_share))
+            Some(format!(
+                "{:.0} % of the beams on lines",
+                100.0 * f.line_share
+            ))
         } else if f.line_share < p.noisy_line_share && f.line_rms_m > p.max_line_rms_m {
             Some(format!(
                 "{:.0} % of the beams on lines, {:.3} m rms",
@@ -287,7 +296,13 @@ impl Integrity {
             return (e, false);
         };
         let yaw = wrap_pi(a.yaw + self.gyro_psi - gyro_a);
-        r.advance(ev.est.t, ev.att, yaw, (ev.est.z, ev.est.height_ok), &self.p.reckon);
+        r.advance(
+            ev.est.t,
+            ev.att,
+            yaw,
+            (ev.est.z, ev.est.height_ok),
+            &self.p.reckon,
+        );
         let fly = !self.heading_lost && r.sigma(&self.p.reckon) <= self.max_sigma_m;
         (r.est, fly)
     }
@@ -323,3 +338,6 @@ impl Integrity {
         }
     }
 }
+
+#[cfg(test)]
+mod tests;

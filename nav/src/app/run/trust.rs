@@ -37,13 +37,19 @@ impl Navigator {
         match trust {
             Trust::Trusted => {
                 if !was_trusted {
-                    note!("integrity [{:.3} s]: the localization agrees again: trusted", est.t);
+                    note!(
+                        "integrity [{:.3} s]: the localization agrees again: trusted",
+                        est.t
+                    );
                 }
                 trusted
             }
             Trust::Distrusted { belief, fly, why } => {
                 if let Some(why) = why {
-                    note!("integrity [{:.3} s]: {why}: localization not trusted", est.t);
+                    note!(
+                        "integrity [{:.3} s]: {why}: localization not trusted",
+                        est.t
+                    );
                 }
                 Flown {
                     flight: fly.then_some(belief),
