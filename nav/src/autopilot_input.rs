@@ -41,6 +41,9 @@ pub struct AutopilotInput {
     pub attitude: Option<Attitude>,
     /// Newest autopilot boot time seen (ATTITUDE), seconds: a clock for when scans stop.
     pub boot_time_s: Option<f64>,
+    /// Newest heading of the autopilot's own attitude estimate (ATTITUDE yaw, NED: clockwise),
+    /// radians, in the frame of the vision poses it fuses.
+    pub yaw_ned: Option<f64>,
     /// An ATTITUDE arrived since `take_fresh_boot_time` was last called.
     boot_time_fresh: bool,
     /// Every attitude since `take_attitude_log`, with its boot time in seconds (oldest first,
@@ -76,6 +79,7 @@ impl Default for AutopilotInput {
             status: AutopilotStatus::default(),
             attitude: None,
             boot_time_s: None,
+            yaw_ned: None,
             boot_time_fresh: false,
             attitude_log: VecDeque::new(),
             highres_gyro_z: None,
@@ -200,6 +204,7 @@ impl AutopilotInput {
                     yaw_rate,
                 };
                 self.attitude = Some(att);
+                self.yaw_ned = Some(f64::from(a.yaw)).filter(|y| y.is_finite());
                 if self.attitude_log.len() >= ATTITUDE_LOG_MAX {
                     self.attitude_log.pop_front();
                 }

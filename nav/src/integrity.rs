@@ -90,6 +90,9 @@ pub struct FrameEvidence<'a> {
     /// Beams of the scan with a range (not an error code).
     pub valid_beams: usize,
     pub att: Attitude,
+    /// The heading of the autopilot's own attitude estimate in the map's sense, radians: the
+    /// frame of the vision poses it fuses, so the map's up to its fusion lag.
+    pub autopilot_yaw: Option<f64>,
 }
 
 /// The figures a frame was judged by (for the trace and the tests).
@@ -174,8 +177,8 @@ impl Integrity {
                     .anchor
                     .map(|(a, _)| Reckoning::start(&a, self.mean_velocity(&a)));
                 self.reckoning = start;
-                // A turn the gyro did not see leaves the heading unknown: the tilt's
-                // acceleration cannot be put in the map, nor brakes be aimed.
+                // A turn the gyro did not see leaves our heading unknown: the tilt's
+                // acceleration cannot be put in the map with it, nor brakes be aimed.
                 self.heading_lost = self.figures.heading_dev > self.p.max_heading_dev;
                 let (belief, fly) = self.advance(ev);
                 Trust::Distrusted {
@@ -295,7 +298,13 @@ impl Integrity {
             };
             return (e, false);
         };
-        let yaw = wrap_pi(a.yaw + self.gyro_psi - gyro_a);
+        // With our heading in doubt, the autopilot's own (its attitude estimate integrated the
+        // turn) aims the brakes; sent back as the vision yaw it pulls nothing.
+        let (yaw, aimed) = match (self.heading_lost, ev.autopilot_yaw) {
+            (false, _) => (wrap_pi(a.yaw + self.gyro_psi - gyro_a), true),
+            (true, Some(ap)) => (ap, true),
+            (true, None) => (wrap_pi(a.yaw + self.gyro_psi - gyro_a), false),
+        };
         r.advance(
             ev.est.t,
             ev.att,
@@ -303,7 +312,7 @@ impl Integrity {
             (ev.est.z, ev.est.height_ok),
             &self.p.reckon,
         );
-        let fly = !self.heading_lost && r.sigma(&self.p.reckon) <= self.max_sigma_m;
+        let fly = aimed && r.sigma(&self.p.reckon) <= self.max_sigma_m;
         (r.est, fly)
     }
 

@@ -32,6 +32,8 @@ impl Navigator {
             lines: tr.localizer.lines(),
             valid_beams: valid_beams(scan, self.config.dmin_m, self.config.dmax_m),
             att,
+            // MAVLink's yaw is clockwise, the map's counter-clockwise.
+            autopilot_yaw: self.autopilot.input.yaw_ned.map(|y| -y),
         };
         let trust = integrity.judge(&ev);
         match trust {
