@@ -37,6 +37,7 @@ fn frame<'a>(e: &'a Estimate, lines: &'a [Line], beams: usize) -> FrameEvidence<
             yaw_rate: Some(0.0),
             ..Attitude::default()
         },
+        autopilot_yaw: None,
     }
 }
 
@@ -104,7 +105,7 @@ fn trust_comes_back_only_after_a_second_of_agreeing_frames() {
 }
 
 #[test]
-fn a_turn_the_gyro_did_not_see_near_the_alias_limit_leaves_nothing_to_fly_on() {
+fn an_unseen_turn_near_the_alias_limit_without_the_autopilots_heading_leaves_nothing_to_fly_on() {
     let mut i = Integrity::new(&Config::default());
     cruise(&mut i, 2.0);
     let lines = [wall(500, 0.02), wall(400, 0.02)];
@@ -118,4 +119,40 @@ fn a_turn_the_gyro_did_not_see_near_the_alias_limit_leaves_nothing_to_fly_on() {
     };
     assert!(!fly);
     assert!(why.is_some_and(|w| w.contains("gyro")));
+}
+
+#[test]
+fn with_the_heading_in_doubt_the_autopilots_heading_aims_the_brakes() {
+    let mut i = Integrity::new(&Config::default());
+    cruise(&mut i, 2.0);
+    let lines = [wall(500, 0.02), wall(400, 0.02)];
+    // Turned by 44 degrees at once: the scans read the alias (-46), the autopilot the turn.
+    let e = est(2.1, 2.1, -46f64.to_radians());
+    let ev = FrameEvidence {
+        autopilot_yaw: Some(44f64.to_radians()),
+        ..frame(&e, &lines, 1000)
+    };
+    let Trust::Distrusted { belief, fly, .. } = i.judge(&ev) else {
+        panic!("trusted an aliased heading");
+    };
+    assert!(fly);
+    assert!(
+        (belief.yaw - 44f64.to_radians()).abs() < 1e-9,
+        "yaw {}",
+        belief.yaw
+    );
+    // The localizer stays on the alias: it never agrees with the reckoning again.
+    for k in 22..50 {
+        let t = k as f64 * 0.1;
+        let e = est(t, i.reckoning.map_or(t, |r| r.est.x), -46f64.to_radians());
+        let ev = FrameEvidence {
+            autopilot_yaw: Some(44f64.to_radians()),
+            ..frame(&e, &lines, 1000)
+        };
+        assert_ne!(
+            i.judge(&ev),
+            Trust::Trusted,
+            "trusted the alias again at {t}"
+        );
+    }
 }
