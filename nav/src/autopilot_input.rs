@@ -5,7 +5,8 @@
 use crate::flight::{Ack, AutopilotStatus, LandedState, PX4_MAIN_MODE_OFFBOARD};
 use crate::localizer::Attitude;
 use mavlink::dialects::common::{
-    MavAutopilot, MavLandedState, MavMessage, MavModeFlag, MavSysStatusSensor, SYS_STATUS_DATA,
+    MavAutopilot, MavLandedState, MavMessage, MavModeFlag, MavSysStatusSensor, ATTITUDE_DATA,
+    SYS_STATUS_DATA,
 };
 use mavlink::{MavHeader, MavlinkReader};
 use std::collections::VecDeque;
@@ -160,6 +161,28 @@ impl AutopilotInput {
         std::mem::take(&mut self.status.acks)
     }
 
+    /// ATTITUDE: the boot clock, roll and pitch, the yaw rate (HIGHRES_IMU's when there is
+    /// one), the autopilot's heading, and the log dead reckoning integrates.
+    fn attitude_message(&mut self, a: &ATTITUDE_DATA) {
+        self.boot_time_s = Some(f64::from(a.time_boot_ms) / 1000.0);
+        self.boot_time_fresh = true;
+        let yaw_rate = self
+            .highres_gyro_z
+            .or_else(|| self.measured_rate(f64::from(a.yawspeed)));
+        let att = Attitude {
+            roll: f64::from(a.roll),
+            pitch: f64::from(a.pitch),
+            yaw_rate,
+        };
+        self.attitude = Some(att);
+        self.yaw_ned = Some(f64::from(a.yaw)).filter(|y| y.is_finite());
+        if self.attitude_log.len() >= ATTITUDE_LOG_MAX {
+            self.attitude_log.pop_front();
+        }
+        self.attitude_log
+            .push_back((f64::from(a.time_boot_ms) / 1000.0, att));
+    }
+
     /// One decoded message: the newest HEARTBEAT of the autopilot, ATTITUDE, HIGHRES_IMU's
     /// gyro, EXTENDED_SYS_STATE, COMMAND_ACK; STATUSTEXT and mode changes go to `notes`.
     pub fn handle(&mut self, header: MavHeader, msg: MavMessage, notes: &mut Vec<String>) {
@@ -192,25 +215,7 @@ impl AutopilotInput {
                     self.last_mode = Some(now);
                 }
             }
-            MavMessage::ATTITUDE(a) => {
-                self.boot_time_s = Some(f64::from(a.time_boot_ms) / 1000.0);
-                self.boot_time_fresh = true;
-                let yaw_rate = self
-                    .highres_gyro_z
-                    .or_else(|| self.measured_rate(f64::from(a.yawspeed)));
-                let att = Attitude {
-                    roll: f64::from(a.roll),
-                    pitch: f64::from(a.pitch),
-                    yaw_rate,
-                };
-                self.attitude = Some(att);
-                self.yaw_ned = Some(f64::from(a.yaw)).filter(|y| y.is_finite());
-                if self.attitude_log.len() >= ATTITUDE_LOG_MAX {
-                    self.attitude_log.pop_front();
-                }
-                self.attitude_log
-                    .push_back((f64::from(a.time_boot_ms) / 1000.0, att));
-            }
+            MavMessage::ATTITUDE(a) => self.attitude_message(&a),
             // Only a fresh zgyro (bit value 32 of fields_updated) is a rate; a NaN one is none.
             MavMessage::HIGHRES_IMU(imu) if imu.fields_updated.bits() & HIGHRES_ZGYRO != 0 => {
                 self.highres_gyro_z = self.measured_rate(f64::from(imu.zgyro));
