@@ -146,6 +146,22 @@ impl HeadingTracker {
         prediction: f64,
         max_step: f64,
     ) -> HeadingUpdate {
+        self.update_witnessed(lines, prediction, max_step, None)
+    }
+
+    /// As `update_within`, with a second opinion on the rotation: `witness` is the heading the
+    /// turn read from the scans implies (`turn`), None when it found none. A consensus outside
+    /// the gate overrules the gyro only where the witness puts the heading too (beyond the
+    /// paper, docs/METHOD_NOTES.md): a gyro gone silent or a vehicle turned at once moves every
+    /// wall, and the scans' turn sees it; one long line that is no wall (a tilted scan plane
+    /// meeting the ceiling through a glass wall) moves nothing the turn can pair.
+    pub fn update_witnessed(
+        &mut self,
+        lines: &mut [Line],
+        prediction: f64,
+        max_step: f64,
+        witness: Option<f64>,
+    ) -> HeadingUpdate {
         let max_step = if self.initialized {
             max_step
         } else {
@@ -158,7 +174,9 @@ impl HeadingTracker {
             0.0
         };
         self.collect_votes(lines, pred);
-        let Some((c, used, _)) = self.choose(max_step) else {
+        // The correction the witness asks for, on the votes' scale.
+        let asked = witness.map(|w| wrap_pi(pred - w));
+        let Some((c, used, _)) = self.choose(max_step, asked) else {
             return self.coast(lines, pred, prev);
         };
         self.accept(lines, pred - c, prev, used, true)
@@ -175,8 +193,9 @@ impl HeadingTracker {
         }
     }
 
-    /// The consensus of the votes: correction, lines used, support.
-    fn choose(&mut self, max_step: f64) -> Option<(f64, usize, f64)> {
+    /// The consensus of the votes: correction, lines used, support. `asked` is the correction
+    /// the scans' turn implies, if any.
+    fn choose(&mut self, max_step: f64, asked: Option<f64>) -> Option<(f64, usize, f64)> {
         let all = consensus_with_support(&self.votes, self.alpha, self.outlier);
         // The consensus of the lines near the prediction wins unless it is a minor one: a
         // gyro that reads nothing while the vehicle turns (or a stale one) must not freeze
@@ -193,10 +212,14 @@ impl HeadingTracker {
         ) {
             // The gate picks the mode; every line near it refines it (a gate cutting
             // through the walls' spread would bias the mean).
-            (Some(g), Some(a)) if g.2 >= GATED_MIN_SHARE * a.2 => {
+            (Some(g), Some(a))
+                if g.2 >= GATED_MIN_SHARE * a.2 || !confirms(asked, a.0, self.alpha, max_step) =>
+            {
                 let (c, used) = refine(&self.votes, g.0, self.alpha, self.outlier);
                 Some((c, used, g.2))
             }
+            // Nothing near the prediction and the far consensus unconfirmed: coast on the gyro.
+            (None, Some(a)) if !confirms(asked, a.0, self.alpha, max_step) => None,
             (_, a) => a,
         }
     }
@@ -230,6 +253,12 @@ impl HeadingTracker {
             l.on_grid = r < self.outlier.max(3.0 * direction_sigma(l));
         }
     }
+}
+
+/// Whether the scans' turn lets the correction `c` overrule the gyro: it asks for one within
+/// `max_step` of it (on the grid's circle), or there is no witness to ask.
+fn confirms(asked: Option<f64>, c: f64, alpha: f64, max_step: f64) -> bool {
+    asked.is_none_or(|w| paper_mod(c - w, alpha).abs() <= max_step)
 }
 
 /// Standard deviation of a fitted line's direction, radians: for n points spread evenly over
@@ -364,6 +393,67 @@ mod tests {
         assert!((u.psi - (turn - alpha)).abs() < 2e-3, "{u:?}");
         let u = t.update(&mut lines_at(turn, alpha, false), turn + 0.05);
         assert!((u.psi - turn).abs() < 2e-3, "{u:?}");
+    }
+
+    /// A line at body direction `dir` of `n` points.
+    fn line(dir: f64, length: f64, n: usize) -> Line {
+        Line {
+            a: dir + FRAC_PI_2,
+            length,
+            start: 0,
+            end: n,
+            ..Line::default()
+        }
+    }
+
+    /// The small room of `fixtures/scenarios/fuzz/small_room_heading_jump.toml` as it was at
+    /// t = 4.03 s: two walls of 1.7 and 1.85 m (north glass, south dark) and the tilted plane
+    /// meeting the ceiling through the glass, 10.9 m long 24 degrees off the walls and more
+    /// than four times their information.
+    fn room_with_ceiling_line(psi: f64) -> Vec<Line> {
+        vec![
+            line(-psi, 1.7, 287),
+            line(FRAC_PI_2 - psi, 1.85, 353),
+            line(24f64.to_radians() - psi, 10.9, 85),
+        ]
+    }
+
+    #[test]
+    fn a_far_consensus_overrules_the_gyro_only_when_the_scans_turn_confirms_it() {
+        let (alpha, gate) = (FRAC_PI_2, 6f64.to_radians());
+        let mut t = HeadingTracker::with_weighting(
+            alpha,
+            4f64.to_radians(),
+            0.4,
+            HeadingWeight::Information,
+        );
+        t.update(&mut room_with_ceiling_line(0.0)[..2].to_vec(), 0.0);
+        // Without a witness the heavier line outside the gate wins: the failure.
+        let u = t
+            .clone()
+            .update_within(&mut room_with_ceiling_line(0.0), 0.0, gate);
+        assert!((u.psi + 24f64.to_radians()).abs() < 1e-3, "{u:?}");
+        // The scans' turn says the vehicle has not turned: the walls keep the heading.
+        let u = t
+            .clone()
+            .update_witnessed(&mut room_with_ceiling_line(0.0), 0.0, gate, Some(0.0));
+        assert!(u.ok && u.psi.abs() < 1e-3 && u.lines_used == 2, "{u:?}");
+        // Turned by 20 degrees at once, the gyro silent: the walls are all outside the gate
+        // and the scans' turn confirms them.
+        let turn = 20f64.to_radians();
+        let mut walls = room_with_ceiling_line(turn)[..2].to_vec();
+        walls.push(line(3f64.to_radians(), 0.5, 20)); // clutter within the gate
+        let u = t
+            .clone()
+            .update_witnessed(&mut walls, 0.0, gate, Some(turn));
+        assert!(u.ok && (u.psi - turn).abs() < 1e-3, "{u:?}");
+        // The same far walls without the turn confirming them: the heading coasts on the gyro,
+        // or keeps the lines within the gate.
+        let mut far = room_with_ceiling_line(turn)[..2].to_vec();
+        let u = t.clone().update_witnessed(&mut far, 0.0, gate, Some(0.0));
+        assert!(!u.ok && u.psi.abs() < 1e-9, "{u:?}");
+        let u = t.update_witnessed(&mut walls, 0.0, gate, Some(0.0));
+        assert!(u.ok && (u.psi + 3f64.to_radians()).abs() < 1e-3, "{u:?}");
     }
 
     proptest! {

@@ -49,8 +49,13 @@ impl Localizer {
             self.heading
                 .update_with_belief(&mut self.lines, pred.turn, &bp)
         } else {
+            // With a gyro, the scans' turn is the witness a far consensus needs.
+            let witness = (with_gyro && self.cfg.turn_from_scans && dt > 0.0)
+                .then(|| self.turn_since_last(dt))
+                .flatten()
+                .map(|t| t.psi);
             self.heading
-                .update_within(&mut self.lines, pred.turn, pred.gate)
+                .update_witnessed(&mut self.lines, pred.turn, pred.gate, witness)
         };
         self.update_heading_rate(&hu, dt);
         hu
