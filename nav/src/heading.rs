@@ -212,16 +212,35 @@ impl HeadingTracker {
         ) {
             // The gate picks the mode; every line near it refines it (a gate cutting
             // through the walls' spread would bias the mean).
-            (Some(g), Some(a))
-                if g.2 >= GATED_MIN_SHARE * a.2 || !confirms(asked, a.0, self.alpha, max_step) =>
-            {
+            (Some(g), Some(a)) if !self.overrules(Some(g), a, asked, max_step) => {
                 let (c, used) = refine(&self.votes, g.0, self.alpha, self.outlier);
                 Some((c, used, g.2))
             }
-            // Nothing near the prediction and the far consensus unconfirmed: coast on the gyro.
-            (None, Some(a)) if !confirms(asked, a.0, self.alpha, max_step) => None,
+            // Nothing near the prediction and nothing to overrule it: coast on the gyro.
+            (None, Some(a)) if !self.overrules(None, a, asked, max_step) => None,
             (_, a) => a,
         }
+    }
+
+    /// Whether the strongest consensus `a` overrules the gate's `g` (None: the gate holds no
+    /// line): it is much stronger, and either the scans' turn puts the heading there too or
+    /// more lines than the gate's carry it. Walls that all moved (a silent gyro, a vehicle
+    /// turned at once, a heading wrong since a bad frame) are several lines; one long line that
+    /// is no wall (a tilted plane meeting the ceiling through glass) is one, and the turn read
+    /// from the scans cannot pair it, since it moves with the tilt.
+    fn overrules(
+        &self,
+        g: Option<(f64, usize, f64)>,
+        a: (f64, usize, f64),
+        asked: Option<f64>,
+        max_step: f64,
+    ) -> bool {
+        let (g_lines, g_support) = g.map_or((0, 0.0), |g| (g.1, g.2));
+        if g_support >= GATED_MIN_SHARE * a.2 {
+            return false;
+        }
+        let confirmed = asked.is_none_or(|w| paper_mod(a.0 - w, self.alpha).abs() <= max_step);
+        confirmed || (a.1 >= 2 && a.1 > g_lines)
     }
 
     /// No consensus: no line is on the grid, the heading coasts on the prediction.
@@ -253,12 +272,6 @@ impl HeadingTracker {
             l.on_grid = r < self.outlier.max(3.0 * direction_sigma(l));
         }
     }
-}
-
-/// Whether the scans' turn lets the correction `c` overrule the gyro: it asks for one within
-/// `max_step` of it (on the grid's circle), or there is no witness to ask.
-fn confirms(asked: Option<f64>, c: f64, alpha: f64, max_step: f64) -> bool {
-    asked.is_none_or(|w| paper_mod(c - w, alpha).abs() <= max_step)
 }
 
 /// Standard deviation of a fitted line's direction, radians: for n points spread evenly over
@@ -419,7 +432,7 @@ mod tests {
     }
 
     #[test]
-    fn a_far_consensus_overrules_the_gyro_only_when_the_scans_turn_confirms_it() {
+    fn one_line_outside_the_gate_never_overrules_the_gyro_walls_or_the_scans_turn_do() {
         let (alpha, gate) = (FRAC_PI_2, 6f64.to_radians());
         let mut t = HeadingTracker::with_weighting(
             alpha,
@@ -447,12 +460,17 @@ mod tests {
             .clone()
             .update_witnessed(&mut walls, 0.0, gate, Some(turn));
         assert!(u.ok && (u.psi - turn).abs() < 1e-3, "{u:?}");
-        // The same far walls without the turn confirming them: the heading coasts on the gyro,
+        // Unconfirmed, two walls still outweigh one line in the gate (a heading gone wrong
+        // comes back to the walls) ...
+        let u = t.clone().update_witnessed(&mut walls, 0.0, gate, Some(0.0));
+        assert!(u.ok && (u.psi - turn).abs() < 1e-3, "{u:?}");
+        // ... but one line alone outside the gate never does: the heading coasts on the gyro,
         // or keeps the lines within the gate.
-        let mut far = room_with_ceiling_line(turn)[..2].to_vec();
+        let mut far = vec![line(20f64.to_radians(), 10.9, 85)];
         let u = t.clone().update_witnessed(&mut far, 0.0, gate, Some(0.0));
         assert!(!u.ok && u.psi.abs() < 1e-9, "{u:?}");
-        let u = t.update_witnessed(&mut walls, 0.0, gate, Some(0.0));
+        far.push(line(3f64.to_radians(), 0.5, 20));
+        let u = t.update_witnessed(&mut far, 0.0, gate, Some(0.0));
         assert!(u.ok && (u.psi + 3f64.to_radians()).abs() < 1e-3, "{u:?}");
     }
 
