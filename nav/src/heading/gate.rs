@@ -65,10 +65,9 @@ impl HeadingTracker {
         self.gated.clear();
         self.gated
             .extend(self.votes.iter().filter(|(r, _)| r.abs() <= max_step));
-        match (
-            consensus_with_support(&self.gated, self.alpha, self.outlier),
-            all,
-        ) {
+        let gated = consensus_with_support(&self.gated, self.alpha, self.outlier)
+            .map(|g| self.near_unless_overruled(g, asked));
+        match (gated, all) {
             // The gate picks the mode; every line near it refines it (a gate cutting
             // through the walls' spread would bias the mean).
             (Some(g), Some(a)) if !self.overrules(Some(g), a, asked, max_step) => {
@@ -78,6 +77,28 @@ impl HeadingTracker {
             // Nothing near the prediction and nothing to overrule it: coast on the gyro.
             (None, Some(a)) if !self.overrules(None, a, asked, max_step) => None,
             (_, a) => a,
+        }
+    }
+
+    /// The gate's strongest mode `g`, or, when that lies beyond the outlier tolerance of the
+    /// prediction, the mode of the lines within it unless `g` overrules those by the same rule
+    /// as a mode outside the gate (`overrules`, the witness within the tolerance): through a
+    /// glass wall the tilted plane meets the floor or the ceiling in lines that can fall inside
+    /// the gate too (two parallel ones 6 degrees off the walls with twice their information in
+    /// a fuzz flight).
+    fn near_unless_overruled(&self, g: (f64, usize, f64), asked: Option<f64>) -> (f64, usize, f64) {
+        if g.0.abs() <= self.outlier {
+            return g;
+        }
+        let near: Vec<(f64, f64)> = self
+            .gated
+            .iter()
+            .filter(|(r, _)| r.abs() <= self.outlier)
+            .copied()
+            .collect();
+        match consensus_with_support(&near, self.alpha, self.outlier) {
+            Some(n) if !self.overrules(Some(n), g, asked, self.outlier) => n,
+            _ => g,
         }
     }
 
@@ -173,5 +194,41 @@ mod tests {
         far.push(line(3f64.to_radians(), 0.5, 20));
         let u = t.update_witnessed(&mut far, 0.0, gate, Some(0.0));
         assert!(u.ok && (u.psi + 3f64.to_radians()).abs() < 1e-3, "{u:?}");
+    }
+
+    /// The fuzz flight kept as `fixtures/scenarios/fuzz/glass_far_lines.toml` at t = 5.81 s:
+    /// through glass the tilted plane met the ceiling in two parallel lines 5.9 degrees off
+    /// the walls, inside the 6 degree gate, with twice the walls' information.
+    #[test]
+    fn far_lines_inside_the_gate_do_not_outvote_the_walls_near_the_prediction() {
+        let (alpha, gate) = (FRAC_PI_2 / 2.0, 6f64.to_radians());
+        let mut t = HeadingTracker::with_weighting(
+            alpha,
+            4f64.to_radians(),
+            0.4,
+            HeadingWeight::Information,
+        );
+        let walls = || {
+            vec![
+                line(0.0, 2.65, 346),
+                line(-alpha, 0.89, 34),
+                line(2.0 * alpha, 0.59, 53),
+            ]
+        };
+        t.update(&mut walls(), 0.0);
+        let mut lines = walls();
+        let off = -5.9f64.to_radians();
+        lines.push(line(off, 8.26, 75));
+        lines.push(line(off + alpha, 3.9, 27));
+        let u = t.clone().update_within(&mut lines.clone(), 0.0, gate);
+        assert!(u.ok && u.psi.abs() < 0.2f64.to_radians(), "{u:?}");
+        assert_eq!(u.lines_used, 3);
+        // A turn of that size the gyro missed moves every wall: they follow it.
+        let mut turned: Vec<Line> = walls()
+            .iter()
+            .map(|l| line(l.direction() + off, l.length, l.end))
+            .collect();
+        let u = t.update_within(&mut turned, 0.0, gate);
+        assert!(u.ok && (u.psi + off).abs() < 0.2f64.to_radians(), "{u:?}");
     }
 }
