@@ -24,3 +24,4 @@ pub mod refine; // every point against the reference's lines (step 7 refined)
 pub mod scan; // SCIP geometry, raw scans to points
 pub mod scip; // SCIP 2.0 codec and stream parser (pure, no I/O)
 pub mod segmentation; // break at jumps, split, merge
+pub mod tilt; // the horizontal acceleration a tilt implies

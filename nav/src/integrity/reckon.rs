@@ -5,11 +5,9 @@
 //! same model as a gap's.
 
 use crate::localizer::{Attitude, Estimate};
-use crate::scan::{level_from_body, mat_vec};
 
 /// Longest integration step, seconds.
 const MAX_STEP_S: f64 = 0.02;
-const G: f64 = 9.80665;
 
 /// The model's constants (from the configuration's dead-reckoning keys).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -79,16 +77,7 @@ fn tilt_acceleration(att: Attitude, psi: f64, vel: [f64; 2], z: f64, p: &ReckonP
     if z < p.liftoff_height_m || !(att.roll.is_finite() && att.pitch.is_finite()) {
         return [0.0; 2];
     }
-    let bz = mat_vec(&level_from_body(att.roll, att.pitch), [0.0, 0.0, 1.0]);
-    if bz[2] < 0.5 {
-        return [0.0; 2]; // beyond 60 degrees of tilt the model means nothing
-    }
-    let (ax, ay) = (G * bz[0] / bz[2], G * bz[1] / bz[2]);
-    let (s, c) = psi.sin_cos();
-    [
-        c * ax - s * ay - p.drag_per_s * vel[0],
-        s * ax + c * ay - p.drag_per_s * vel[1],
-    ]
+    crate::tilt::tilt_acceleration(att.roll, att.pitch, psi, vel, p.drag_per_s)
 }
 
 #[cfg(test)]

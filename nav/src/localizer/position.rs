@@ -164,22 +164,7 @@ impl Localizer {
         if !self.cfg.tilt_acceleration || self.on_ground() {
             return [0.0; 2];
         }
-        // Body z in the level frame (FLU, yaw-free).
-        let bz = crate::scan::mat_vec(
-            &crate::scan::level_from_body(att.roll, att.pitch),
-            [0.0, 0.0, 1.0],
-        );
-        if bz[2] < 0.5 {
-            return [0.0; 2]; // beyond 60 degrees of tilt the model means nothing
-        }
-        const G: f64 = 9.80665;
-        let (ax, ay) = (G * bz[0] / bz[2], G * bz[1] / bz[2]);
-        let (s, c) = psi.sin_cos();
-        let drag = self.cfg.drag_per_s;
-        [
-            c * ax - s * ay - drag * vel[0],
-            s * ax + c * ay - drag * vel[1],
-        ]
+        crate::tilt::tilt_acceleration(att.roll, att.pitch, psi, vel, self.cfg.drag_per_s)
     }
 
     /// Keep this frame's position for the mean velocity a gap starts from.
