@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from harness.fuzz.draw import CRUISE_TOP_CM
 from harness.mission import mission_to_map_toml
 from harness.render import render_scenario
 from harness.scenario import Scenario, load_scenario
@@ -21,6 +22,12 @@ EXPECTED = {"office_loop", "imav2014", "corridor", "hall45", "clutter", "tables"
 LONG_FLIGHTS = {"long_loop": 240.0}
 PATH_CLEARANCE_M = 0.6
 START_CLEARANCE_M = 1.0
+# Fixtures kept from `hil fuzz` (docs/FUZZ.md 6): drawn by the generator, whose missions keep
+# its stated clearance from the start on (0.6 m) and may be short; the hand-drawn fixtures'
+# start clearance and flight length do not apply to them.
+GENERATED = {"small_room", "doorway45"}
+GENERATED_MIN_FLIGHT_S = 3.0
+GENERATED_MAX_Z_M = CRUISE_TOP_CM / 100.0  # the generator's highest waypoint
 
 
 def test_all_fixtures_present() -> None:
@@ -47,13 +54,15 @@ def test_fixture_loads_and_keeps_clear(path: Path) -> None:
     h = s.airframe.collision_height_m
     d, what = clearance(s.world, s.start.x, s.start.y, s.world.floor_m,
                         s.world.floor_m + s.mission.takeoff_height_m + h)
-    assert d >= START_CLEARANCE_M, f"start is {d:.2f} m from {what}"
+    start_clearance = PATH_CLEARANCE_M if s.name in GENERATED else START_CLEARANCE_M
+    assert d >= start_clearance, f"start is {d:.2f} m from {what}"
     worst = min((clearance(s.world, x, y, z, z + h) + (x, y, z) for x, y, z in _flight_points(s)),
                 key=lambda r: r[0])
     assert worst[0] >= PATH_CLEARANCE_M, f"path at {worst[2:]} is {worst[0]:.2f} m from {worst[1]}"
     for x, y, z in _flight_points(s):
         assert collision(s.world, (x, y, z), s.airframe.collision_radius_m, h) is None
-    assert all(0.7 <= w.z <= 1.2 for w in s.mission.waypoints)
+    top = GENERATED_MAX_Z_M if s.name in GENERATED else 1.2
+    assert all(0.7 <= w.z <= top for w in s.mission.waypoints)
 
 
 @pytest.mark.parametrize("path", SCENARIOS, ids=[p.stem for p in SCENARIOS])
@@ -64,7 +73,8 @@ def test_fixture_mission_is_modest(path: Path) -> None:
     for w in s.mission.waypoints:
         flight_s += math.dist(prev, (w.x, w.y)) / w.speed_mps
         prev = (w.x, w.y)
-    assert 15.0 <= flight_s <= LONG_FLIGHTS.get(s.name, 90.0)
+    shortest = GENERATED_MIN_FLIGHT_S if s.name in GENERATED else 15.0
+    assert shortest <= flight_s <= LONG_FLIGHTS.get(s.name, 90.0)
     assert s.time_limit_s >= flight_s + 20.0
     text = mission_to_map_toml(s)
     assert text.count("[[waypoint]]") == len(s.mission.waypoints)
