@@ -5,6 +5,9 @@ why (an attached navigator's bytes then wait for the next scan's hold, as before
 import subprocess
 import sys
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass
 
 from navigator_children import READER, SPINNER
 
@@ -15,7 +18,21 @@ from harness.devices import GapHolds
 from harness.quiescence import NavigatorTree
 
 
-def _bench(tmp_path, timeout_s: float = 1.0):
+@dataclass
+class Bench:
+    clock: SimClock
+    loop: EventLoop
+    port: PtyPort
+    gaps: GapHolds
+    notes: list[tuple[float, str]]
+    child: subprocess.Popen
+    tree: NavigatorTree | None
+
+
+@contextmanager
+def _bench(tmp_path, script: str = READER, timeout_s: float = 1.0, look: bool = True) -> Iterator[Bench]:
+    """A lockstep loop with the horizontal scanner and the autopilot's port, a child program
+    connected to the port (watched as the navigator when `look`); everything closed after."""
     clock = SimClock()
     loop = EventLoop(clock, mode="lockstep", read_only_while_held=True)
     lidar_h = ScipDevice("UTM-30LX", clock, link=tmp_path / "ttyACM0", instant=True)
@@ -26,25 +43,32 @@ def _bench(tmp_path, timeout_s: float = 1.0):
     loop.add_flush(batch.flush)
     notes: list[tuple[float, str]] = []
     gaps = GapHolds(loop, lidar_h, [port], timeout_s, lambda t, text: notes.append((t, text)))
-    return clock, loop, lidar_h, port, gaps, notes
-
-
-def _connect(loop: EventLoop, port: PtyPort, script: str = READER) -> subprocess.Popen:
     child = subprocess.Popen([sys.executable, "-c", script, port.path])
-    deadline = time.monotonic() + 5.0
-    while not port.connected:
-        assert time.monotonic() < deadline, "the reader never opened the port"
-        loop.run_once()
-    return child
+    tree = None
+    try:
+        deadline = time.monotonic() + 5.0
+        while not port.connected:
+            assert time.monotonic() < deadline, "the reader never opened the port"
+            loop.run_once()
+        if look:
+            tree = NavigatorTree(child.pid)
+            gaps.watch(tree)
+        else:
+            gaps.watch(None, "an attached navigator")
+        yield Bench(clock, loop, port, gaps, notes, child, tree)
+    finally:
+        child.kill()
+        child.wait()
+        if tree is not None:
+            tree.close()
+        port.close()
+        lidar_h.close()
 
 
 def test_holds_come_only_while_the_scanner_is_silent_and_only_after_a_write(tmp_path):
-    clock, loop, lidar_h, port, gaps, notes = _bench(tmp_path)
-    child = _connect(loop, port)
-    tree = NavigatorTree(child.pid)
-    gaps.watch(tree)
-    try:
-        gaps.scan_held(0.0)  # interval: the model's 25 ms (no stream yet)
+    with _bench(tmp_path) as b:
+        clock, loop, port = b.clock, b.loop, b.port
+        b.gaps.scan_held(0.0)  # interval: the model's 25 ms (no stream yet)
         holds = loop.stats.holds
         clock.now = 0.03  # within 1.5 intervals: not silent
         port.write(b"attitude", clock.now)
@@ -60,42 +84,26 @@ def test_holds_come_only_while_the_scanner_is_silent_and_only_after_a_write(tmp_
         while loop.holding:
             assert time.monotonic() < deadline, "the hold never released"
             loop.run_once()
-        assert clock.now == 0.05 and loop.stats.stalls == 0 and not notes
-    finally:
-        child.kill()
-        child.wait()
-        tree.close()
-        port.close()
-        lidar_h.close()
+        assert clock.now == 0.05 and loop.stats.stalls == 0 and not b.notes
 
 
 def test_without_a_navigator_to_look_at_there_are_no_holds_and_one_note(tmp_path):
-    clock, loop, lidar_h, port, gaps, notes = _bench(tmp_path)
-    child = _connect(loop, port)
-    gaps.watch(None, "an attached navigator")
-    try:
-        gaps.scan_held(0.0)
+    with _bench(tmp_path, look=False) as b:
+        clock, loop, port = b.clock, b.loop, b.port
+        b.gaps.scan_held(0.0)
         for k in range(1, 4):
             clock.now = 0.1 * k
             port.write(b"attitude", clock.now)
             loop.run_once()
             assert not loop.holding
-        assert notes == [(0.1, "lockstep: holds while the horizontal scanner is silent are off: "
-                               "an attached navigator")]
-    finally:
-        child.kill()
-        child.wait()
-        port.close()
-        lidar_h.close()
+        assert b.notes == [(0.1, "lockstep: holds while the horizontal scanner is silent are off: "
+                                 "an attached navigator")]
 
 
 def test_a_navigator_that_never_blocks_costs_one_stall_then_no_holds(tmp_path):
-    clock, loop, lidar_h, port, gaps, notes = _bench(tmp_path, timeout_s=0.2)
-    child = _connect(loop, port, SPINNER)
-    tree = NavigatorTree(child.pid)
-    gaps.watch(tree)
-    try:
-        gaps.scan_held(0.0)
+    with _bench(tmp_path, SPINNER, timeout_s=0.2) as b:
+        clock, loop, port = b.clock, b.loop, b.port
+        b.gaps.scan_held(0.0)
         clock.now = 0.1
         port.write(b"attitude", clock.now)
         loop.run_once()
@@ -110,10 +118,4 @@ def test_a_navigator_that_never_blocks_costs_one_stall_then_no_holds(tmp_path):
             port.write(b"attitude", clock.now)
             loop.run_once()
             assert not loop.holding
-        assert len(notes) == 1 and "never settled within 0.2 s" in notes[0][1]
-    finally:
-        child.kill()
-        child.wait()
-        tree.close()
-        port.close()
-        lidar_h.close()
+        assert len(b.notes) == 1 and "never settled within 0.2 s" in b.notes[0][1]
