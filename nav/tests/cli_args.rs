@@ -7,10 +7,14 @@ fn bin() -> Command {
     Command::new(env!("CARGO_BIN_EXE_orthonav"))
 }
 
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("orthonav-cli-{}", std::process::id()));
-    let _ = std::fs::create_dir_all(&dir);
-    dir.join(name)
+/// A file path in a directory of its own, removed when the returned guard drops.
+fn scratch(name: &str) -> (tempfile::TempDir, PathBuf) {
+    let dir = tempfile::Builder::new()
+        .prefix("orthonav-cli-")
+        .tempdir()
+        .expect("a temp dir");
+    let path = dir.path().join(name);
+    (dir, path)
 }
 
 const MISSION: &str = "takeoff_height_m = 1.0\nclimb_speed_mps = 0.5\nland_speed_mps = 0.3\n\
@@ -40,7 +44,7 @@ fn unknown_argument_exits_2_naming_it() {
 
 #[test]
 fn bad_rate_exits_2_naming_it() {
-    let mission = scratch("rate.toml");
+    let (_dir, mission) = scratch("rate.toml");
     std::fs::write(&mission, MISSION).unwrap();
     let m = mission.to_str().unwrap();
     let (code, err) = run(&[
@@ -77,7 +81,7 @@ fn missing_mission_file_exits_2_naming_it() {
 
 #[test]
 fn bad_mission_key_exits_2_naming_it() {
-    let mission = scratch("bad.toml");
+    let (_dir, mission) = scratch("bad.toml");
     std::fs::write(&mission, MISSION.replace("hold_s", "hold_time")).unwrap();
     let m = mission.to_str().unwrap();
     let (code, err) = run(&[
@@ -96,7 +100,7 @@ fn bad_mission_key_exits_2_naming_it() {
 
 #[test]
 fn bad_link_and_missing_device_exit_2() {
-    let mission = scratch("ok.toml");
+    let (_dir, mission) = scratch("ok.toml");
     std::fs::write(&mission, MISSION).unwrap();
     let m = mission.to_str().unwrap();
     let (code, err) = run(&[

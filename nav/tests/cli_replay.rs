@@ -192,16 +192,19 @@ fn count_vpe(reader: &mut MavlinkReader<&[u8]>) -> usize {
 /// One lockstep run of `frames` horizontal scans; returns (MAVLink bytes out, trajectory).
 fn run_once(tag: &str, frames: usize) -> (Vec<u8>, String) {
     let (h, v, mav) = (open_pty(), open_pty(), open_pty());
-    let dir = std::env::temp_dir().join(format!("orthonav-replay-{}-{tag}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let mission = dir.join("mission.toml");
+    // Removed when it drops at the end of the run, whatever the outcome.
+    let dir = tempfile::Builder::new()
+        .prefix(&format!("orthonav-replay-{tag}-"))
+        .tempdir()
+        .unwrap();
+    let mission = dir.path().join("mission.toml");
     std::fs::write(
         &mission,
         "takeoff_height_m = 1.0\nclimb_speed_mps = 0.5\nland_speed_mps = 0.3\n[[waypoint]]\n\
          x = 1.0\ny = 0.0\nz = 1.0\nyaw_deg = 0.0\nspeed_mps = 0.5\nhold_s = 0.0\n",
     )
     .unwrap();
-    let tum: PathBuf = dir.join("out.tum");
+    let tum: PathBuf = dir.path().join("out.tum");
     let mut child = Command::new(env!("CARGO_BIN_EXE_orthonav"))
         .args(["--lidar-h", &h.slave_path, "--lidar-v", &v.slave_path])
         .arg("--mavlink")
@@ -412,16 +415,19 @@ struct Flown {
 /// A whole mission in lockstep.
 fn fly_once(tag: &str) -> Flown {
     let (h, v, mav) = (open_pty(), open_pty(), open_pty());
-    let dir = std::env::temp_dir().join(format!("orthonav-fly-{}-{tag}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let mission = dir.join("mission.toml");
+    // Removed when it drops at the end of the run, whatever the outcome.
+    let dir = tempfile::Builder::new()
+        .prefix(&format!("orthonav-fly-{tag}-"))
+        .tempdir()
+        .unwrap();
+    let mission = dir.path().join("mission.toml");
     std::fs::write(
         &mission,
         "takeoff_height_m = 1.0\nclimb_speed_mps = 0.5\nland_speed_mps = 0.5\n[[waypoint]]\n\
          x = 0.3\ny = 0.0\nz = 1.0\nyaw_deg = 0.0\nspeed_mps = 0.5\nhold_s = 0.0\n",
     )
     .unwrap();
-    let tum: PathBuf = dir.join("out.tum");
+    let tum: PathBuf = dir.path().join("out.tum");
     let mut child = Command::new(env!("CARGO_BIN_EXE_orthonav"))
         .args(["--lidar-h", &h.slave_path, "--lidar-v", &v.slave_path])
         .arg("--mavlink")
