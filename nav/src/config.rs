@@ -149,6 +149,10 @@ pub struct Config {
     pub grid_sigma_deg: f64,
     /// Prior chance that a line is a wall rather than clutter.
     pub p_wall: f64,
+    /// A line's evidence in the belief counts its length, divided by how many times its fit's
+    /// rms exceeds the scanner's noise: a segment scattered well beyond the noise spans two
+    /// surfaces or a bent one, and is no straight wall (`false`: its length alone).
+    pub belief_count_by_fit: bool,
     /// The largest turn between two frames `turn_from_scans` looks for, degrees.
     pub turn_max_deg: f64,
     /// A line pair supports a turn when the line lands within this of the other's offset after
@@ -356,6 +360,7 @@ impl Default for Config {
             turn_sigma_deg: 1.0,
             grid_sigma_deg: 2.0,
             p_wall: 0.5,
+            belief_count_by_fit: true,
             turn_max_deg: 45.0,
             turn_offset_gate_m: 0.5,
             point_gate_m: 0.3,

@@ -27,8 +27,7 @@ const BINS: usize = 180;
 pub struct Evidence {
     pub residual: f64,
     pub sigma: f64,
-    /// How many pieces of evidence the line counts as (its length over the shortest voting
-    /// line's: a long wall is several short ones that agree).
+    /// How many pieces of evidence the line counts as (`evidence_count`).
     pub count: f64,
 }
 
@@ -148,6 +147,26 @@ pub struct BeliefParams {
     pub grid_sigma: f64,
     /// Prior chance that a line is a wall.
     pub p_wall: f64,
+    /// Whether a line's count is divided by its fit's excess over the scanner's noise
+    /// (`evidence_count`).
+    pub count_by_fit: bool,
+}
+
+/// How many pieces of wall evidence a line counts as: its length over the shortest voting
+/// line's (a long wall is several short ones that agree), and with `by_fit` divided by how
+/// many times its fit rms exceeds the scanner's noise (`FIT_NOISE_FLOOR_M`). A straight wall
+/// fits to the noise however long it is; a segment that spans a desk and the wall behind it, a
+/// bent edge or a shelf fits several times worse, its direction is none of its surfaces', and
+/// counted by length alone it outvotes a clean wall. On the development log such segments
+/// (rms 0.03 to 0.05 m over 0.6 to 1.5 m, their fitted direction swinging 10 degrees from one
+/// scan to the next) carried the heading 10 degrees off for frames at a time.
+pub fn evidence_count(l: &Line, min_line: f64, by_fit: bool) -> f64 {
+    let count = l.length / min_line.max(1e-3);
+    if by_fit {
+        count * FIT_NOISE_FLOOR_M / l.rms.max(FIT_NOISE_FLOOR_M)
+    } else {
+        count
+    }
 }
 
 /// Standard deviation of a line's direction as evidence of a wall, radians: the scanner's noise
@@ -190,7 +209,7 @@ impl HeadingTracker {
         for l in lines.iter().filter(|l| l.length >= self.min_line) {
             let residual = heading_residual(pred, l.direction(), self.alpha);
             let sigma = shape_sigma(l).hypot(p.grid_sigma);
-            let count = l.length / self.min_line.max(1e-3);
+            let count = evidence_count(l, self.min_line, p.count_by_fit);
             self.evidence.push(Evidence {
                 residual,
                 sigma,
@@ -290,6 +309,39 @@ mod tests {
             "{}",
             b.best().to_degrees()
         );
+    }
+
+    /// A fitted segment of `length` metres, `n` points, fit rms `rms` metres.
+    fn fitted(length: f64, n: usize, rms: f64) -> Line {
+        Line {
+            length,
+            rms,
+            start: 0,
+            end: n,
+            ..Line::default()
+        }
+    }
+
+    /// The development log's frame 1343, in short: a clean wall piece on the grid, and a
+    /// segment as long again that spans clutter and fits four times worse, 10 degrees off.
+    #[test]
+    fn a_segment_scattered_beyond_the_noise_does_not_outvote_a_straight_wall() {
+        let wall = fitted(0.9, 50, 0.005);
+        let ragged = fitted(1.5, 66, 0.045);
+        let belief_of = |by_fit: bool| {
+            let mut b = Belief::uniform(FRAC_PI_2);
+            let ev = |l: &Line, r: f64| Evidence {
+                residual: deg(r),
+                sigma: shape_sigma(l).hypot(deg(2.0)),
+                count: evidence_count(l, 0.4, by_fit),
+            };
+            b.update(&[ev(&wall, 0.5), ev(&ragged, -10.0)], 0.5);
+            b.best().to_degrees()
+        };
+        assert!((belief_of(true) - 0.5).abs() < 1.0, "{}", belief_of(true));
+        // Counted by length alone the ragged segment wins: the failure.
+        assert!((belief_of(false) + 10.0).abs() < 2.0, "{}", belief_of(false));
+        assert!(evidence_count(&wall, 0.4, true) == evidence_count(&wall, 0.4, false));
     }
 
     #[test]

@@ -45,6 +45,7 @@ impl Localizer {
                 sigma_pred: pred.sigma,
                 grid_sigma: self.cfg.grid_sigma_deg.to_radians(),
                 p_wall: self.cfg.p_wall,
+                count_by_fit: self.cfg.belief_count_by_fit,
             };
             self.heading
                 .update_with_belief(&mut self.lines, pred.turn, &bp)
