@@ -153,6 +153,11 @@ pub struct Config {
     /// rms exceeds the scanner's noise: a segment scattered well beyond the noise spans two
     /// surfaces or a bent one, and is no straight wall (`false`: its length alone).
     pub belief_count_by_fit: bool,
+    /// Where fewer than two line pairs agree on the turn, or their turn's standard deviation
+    /// is over `turn_points_sigma_deg`, take it from aligning every point of the two scans
+    /// instead (`nav/src/heading/point_turn.rs`; beyond the paper).
+    pub turn_from_points: bool,
+    pub turn_points_sigma_deg: f64,
     /// The largest turn between two frames `turn_from_scans` looks for, degrees.
     pub turn_max_deg: f64,
     /// A line pair supports a turn when the line lands within this of the other's offset after
@@ -361,6 +366,8 @@ impl Default for Config {
             grid_sigma_deg: 2.0,
             p_wall: 0.5,
             belief_count_by_fit: true,
+            turn_from_points: true,
+            turn_points_sigma_deg: 2.0,
             turn_max_deg: 45.0,
             turn_offset_gate_m: 0.5,
             point_gate_m: 0.3,
@@ -490,7 +497,7 @@ impl Config {
     }
 
     /// The keys that must not be negative, with their values.
-    fn non_negative_values(&self) -> [(&'static str, f64); 50] {
+    fn non_negative_values(&self) -> [(&'static str, f64); 51] {
         [
             ("integrity_min_line_share", self.integrity_min_line_share),
             ("integrity_max_line_rms_m", self.integrity_max_line_rms_m),
@@ -508,6 +515,7 @@ impl Config {
             ("integrity_recover_s", self.integrity_recover_s),
             ("turn_max_deg", self.turn_max_deg),
             ("turn_offset_gate_m", self.turn_offset_gate_m),
+            ("turn_points_sigma_deg", self.turn_points_sigma_deg),
             ("dead_reckon_max_s", self.dead_reckon_max_s),
             (
                 "dead_reckon_accel_sigma_mps2",

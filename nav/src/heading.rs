@@ -15,15 +15,18 @@
 //! which halved the heading error on synthetic scans at the UTM-30LX's 30 mm range noise.
 //!
 //! Without a gyro (beyond the paper, docs/METHOD_NOTES.md): the rotation prediction is the turn
-//! read from this frame's and the previous frame's lines (`turn`), and the grid is chosen by an
+//! read from this frame's and the previous frame's lines (`turn`; where those are unsure, from
+//! aligning both frames' points, `point_turn`), and the grid is chosen by an
 //! error belief carried from frame to frame in which each line is a wall or clutter (`belief`),
 //! instead of by each frame's strongest consensus.
 
 mod belief;
 mod gate;
+mod point_turn;
 mod turn;
 
 pub use belief::{shape_sigma, Belief, BeliefParams, Evidence};
+pub use point_turn::PointTurn;
 pub use turn::{Turn, TurnParams, TurnTracker};
 
 use crate::config::HeadingWeight;

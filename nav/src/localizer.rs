@@ -22,7 +22,7 @@ use crate::association::{
     to_map_lines, to_map_points, Associator, Gates, LineMatch, MapLine, MapPoint, PointMatch,
 };
 use crate::config::Config;
-use crate::heading::{HeadingTracker, HeadingUpdate, TurnTracker};
+use crate::heading::{HeadingTracker, HeadingUpdate, PointTurn, TurnTracker};
 use crate::height::HeightEstimator;
 use crate::lines::{extract_features, flag_off_grid_features, FeatureParams, Line, PointFeature};
 use crate::odometry::Weights;
@@ -89,6 +89,8 @@ pub struct Localizer {
     heading: HeadingTracker,
     /// The previous frame's lines, for the turn since it without a gyro.
     turn: TurnTracker,
+    /// The previous frame's points, for that turn where the lines' is unsure.
+    point_turn: PointTurn,
     height: HeightEstimator,
     assoc: Associator,
     // per-frame buffers
@@ -150,6 +152,7 @@ impl Localizer {
                 cfg.heading_weight,
             ),
             turn: TurnTracker::default(),
+            point_turn: PointTurn::default(),
 
             height: HeightEstimator::new(cfg, vertical),
             assoc: Associator::default(),
@@ -203,6 +206,9 @@ impl Localizer {
         let psi = hu.psi;
         self.turn
             .remember(&self.lines, psi, self.cfg.heading_min_line_m);
+        if self.cfg.turn_from_points {
+            self.point_turn.remember(&self.pts, psi);
+        }
         self.features_to_map(psi);
         // Steps 5-7.
         let matched = self.track_position(att, psi, dt);

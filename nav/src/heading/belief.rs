@@ -340,7 +340,11 @@ mod tests {
         };
         assert!((belief_of(true) - 0.5).abs() < 1.0, "{}", belief_of(true));
         // Counted by length alone the ragged segment wins: the failure.
-        assert!((belief_of(false) + 10.0).abs() < 2.0, "{}", belief_of(false));
+        assert!(
+            (belief_of(false) + 10.0).abs() < 2.0,
+            "{}",
+            belief_of(false)
+        );
         assert!(evidence_count(&wall, 0.4, true) == evidence_count(&wall, 0.4, false));
     }
 

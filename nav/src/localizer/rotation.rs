@@ -80,7 +80,7 @@ impl Localizer {
             // Beyond the paper: the turn read from this frame's and the previous frame's lines.
             None if c.turn_from_scans => {
                 let floor = c.turn_sigma_deg.to_radians();
-                match self.turn_since_last(dt) {
+                match self.scans_turn(dt) {
                     Some(t) => Prediction {
                         turn: wrap_pi(t.psi - self.heading.psi()),
                         gate,
@@ -115,6 +115,28 @@ impl Localizer {
         };
         let t_pred = [self.vel[0] * dt, self.vel[1] * dt];
         self.turn.estimate(&self.lines, t_pred, &p)
+    }
+
+    /// The turn since the previous frame from the lines' pairs; where fewer than two agree
+    /// (one pair is no consensus) or their turn is less certain than `turn_points_sigma_deg`,
+    /// from the points (`turn_from_points`), starting from the pairs' turn, from no turn and
+    /// from the heading rate.
+    fn scans_turn(&mut self, dt: f64) -> Option<Turn> {
+        let lines = self.turn_since_last(dt);
+        let sure = self.cfg.turn_points_sigma_deg.to_radians();
+        if !self.cfg.turn_from_points || lines.is_some_and(|t| t.pairs >= 2 && t.sigma <= sure) {
+            return lines;
+        }
+        let pair = lines.map(|t| wrap_pi(t.psi - self.heading.psi()));
+        let starts = [pair.unwrap_or(0.0), 0.0, self.heading_rate * dt];
+        self.turn_from_points(dt, &starts).or(lines)
+    }
+
+    /// The turn since the previous frame from aligning both frames' points, from each of
+    /// `starts` (turns, radians).
+    fn turn_from_points(&mut self, dt: f64, starts: &[f64]) -> Option<Turn> {
+        let t_pred = [self.vel[0] * dt, self.vel[1] * dt];
+        self.point_turn.estimate(&self.pts, t_pred, starts)
     }
 
     /// The heading rate as the velocity is filtered (`velocity_tau_s`): differenced headings
