@@ -22,6 +22,12 @@ const GATES_M: [f64; 5] = [0.5, 0.3, 0.2, 0.15, 0.1];
 const ITERATIONS: usize = 6;
 const STEP_M: f64 = 1e-3;
 
+/// Starts closer than this (radians, one degree) are one.
+const SAME_START: f64 = 0.017_453_292_519_943_295;
+
+/// Every this many of the frame's points are aligned: neighbours 0.5 degrees apart add little.
+const STRIDE: usize = 2;
+
 /// Fewer points matched within the last gate than this share of those aligned: no turn.
 const MIN_INLIER_SHARE: f64 = 0.3;
 
@@ -115,14 +121,23 @@ impl PointTurn {
         if !self.valid || points.is_empty() {
             return None;
         }
-        let best = starts
-            .iter()
-            .map(|&s| self.align(points, self.prev_psi + s, t_pred))
-            .fold(None, |acc: Option<Fit>, f| match acc {
-                Some(a) if (a.inliers, -a.mse) >= (f.inliers, -f.mse) => Some(a),
-                _ => Some(f),
-            })?;
-        if (best.inliers as f64) < MIN_INLIER_SHARE * points.len() as f64 {
+        let mut best: Option<Fit> = None;
+        for (k, &s) in starts.iter().enumerate() {
+            // A start within a degree of an earlier one ends where that one did.
+            if starts[..k]
+                .iter()
+                .any(|&e| wrap_pi(e - s).abs() < SAME_START)
+            {
+                continue;
+            }
+            let f = self.align(points, self.prev_psi + s, t_pred);
+            if best.is_none_or(|b| (f.inliers, -f.mse) > (b.inliers, -b.mse)) {
+                best = Some(f);
+            }
+        }
+        let best = best?;
+        let aligned = points.len().div_ceil(STRIDE);
+        if (best.inliers as f64) < MIN_INLIER_SHARE * aligned as f64 {
             return None;
         }
         Some(Turn {
@@ -169,7 +184,7 @@ impl PointTurn {
     fn pair_up(&mut self, points: &[BeamPoint], psi: f64, t: [f64; 2], gate: f64) -> Fit {
         self.pairs.clear();
         let mut sq = 0.0;
-        for b in points {
+        for b in points.iter().step_by(STRIDE) {
             let x = rot(psi, b.p);
             if let Some((d2, q, n)) = self.nearest([x[0] + t[0], x[1] + t[1]], gate) {
                 self.pairs.push((b.p, q, n));
