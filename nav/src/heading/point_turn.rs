@@ -42,8 +42,9 @@ pub struct PointTurn {
     prev: Vec<(i64, [f64; 2], [f64; 2])>,
     prev_psi: f64,
     valid: bool,
-    /// Scratch: the pairs of one iteration.
+    /// Scratch: the pairs of one iteration, and the frame's points in map orientation.
     pairs: Vec<Pair>,
+    scan: Vec<[f64; 2]>,
 }
 
 /// This frame's point (body frame), the previous frame's nearest one, its surface's normal.
@@ -60,7 +61,8 @@ struct Fit {
     mse: f64,
 }
 
-/// The cell of a point: its column and row in one key (columns of 2^20 cells: 100 km).
+/// The cell of a point: its column and row in one key (ordered by column, then row, for rows
+/// within 2^19 cells, 131 km, of the vehicle).
 fn cell_key(col: i64, row: i64) -> i64 {
     col * (1 << 20) + row
 }
@@ -81,7 +83,9 @@ impl PointTurn {
     /// Keep this frame's points (body frame, level) at its final heading `psi`.
     pub fn remember(&mut self, points: &[BeamPoint], psi: f64) {
         self.prev.clear();
-        let map: Vec<[f64; 2]> = points.iter().map(|b| rot(psi, b.p)).collect();
+        self.scan.clear();
+        self.scan.extend(points.iter().map(|b| rot(psi, b.p)));
+        let map = &self.scan;
         for (i, &q) in map.iter().enumerate() {
             // The surface's direction from the neighbours in the scan that lie on it.
             let near = |j: usize| {
@@ -176,7 +180,8 @@ impl PointTurn {
                 }
             }
         }
-        fit
+        // The heading after the last step (its pairs are those counted).
+        Fit { psi, ..fit }
     }
 
     /// Pair every point, moved by `psi` and `t`, with its nearest previous point within
