@@ -107,7 +107,8 @@ impl PointTurn {
             let (col, row) = cell_of(q);
             self.prev.push((cell_key(col, row), q, n));
         }
-        self.prev.sort_by_key(|e| e.0);
+        // Unstable: a stable sort allocates its scratch every frame.
+        self.prev.sort_unstable_by_key(|e| e.0);
         self.prev_psi = psi;
         self.valid = !self.prev.is_empty();
     }
