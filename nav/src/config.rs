@@ -150,8 +150,9 @@ pub struct Config {
     /// Prior chance that a line is a wall rather than clutter.
     pub p_wall: f64,
     /// A line's evidence in the belief counts its length, divided by how many times its fit's
-    /// rms exceeds the scanner's noise: a segment scattered well beyond the noise spans two
-    /// surfaces or a bent one, and is no straight wall (`false`: its length alone).
+    /// rms exceeds the scan's noise (its straightest line's rms, at least 1 cm): a segment
+    /// scattered well beyond the noise spans two surfaces or a bent one, and is no straight
+    /// wall (`false`: its length alone).
     pub belief_count_by_fit: bool,
     /// Where fewer than two line pairs agree on the turn, or their turn's standard deviation
     /// is over `turn_points_sigma_deg`, take it from aligning every point of the two scans

@@ -66,6 +66,8 @@ pub struct HeadingTracker {
     /// The error belief carried between frames without a gyro (`update_with_belief`).
     belief: Belief,
     evidence: Vec<Evidence>,
+    /// The voting lines' fit rms, for the scan's noise (`belief::scan_noise`).
+    rms: Vec<f64>,
 }
 
 /// `HeadingWeight::Fit`: a fit's rms below this is taken as this (a scanner's range noise is
@@ -100,6 +102,7 @@ impl HeadingTracker {
             gated: Vec::with_capacity(64),
             belief: Belief::uniform(alpha),
             evidence: Vec::with_capacity(64),
+            rms: Vec::with_capacity(64),
         }
     }
 

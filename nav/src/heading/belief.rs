@@ -147,26 +147,40 @@ pub struct BeliefParams {
     pub grid_sigma: f64,
     /// Prior chance that a line is a wall.
     pub p_wall: f64,
-    /// Whether a line's count is divided by its fit's excess over the scanner's noise
+    /// Whether a line's count is divided by its fit's excess over the scan's noise
     /// (`evidence_count`).
     pub count_by_fit: bool,
 }
 
 /// How many pieces of wall evidence a line counts as: its length over the shortest voting
-/// line's (a long wall is several short ones that agree), and with `by_fit` divided by how
-/// many times its fit rms exceeds the scanner's noise (`FIT_NOISE_FLOOR_M`). A straight wall
-/// fits to the noise however long it is; a segment that spans a desk and the wall behind it, a
-/// bent edge or a shelf fits several times worse, its direction is none of its surfaces', and
-/// counted by length alone it outvotes a clean wall. On the development log such segments
-/// (rms 0.03 to 0.05 m over 0.6 to 1.5 m, their fitted direction swinging 10 degrees from one
-/// scan to the next) carried the heading 10 degrees off for frames at a time.
-pub fn evidence_count(l: &Line, min_line: f64, by_fit: bool) -> f64 {
+/// line's (a long wall is several short ones that agree), and with `noise` (metres) divided by
+/// how many times its fit rms exceeds that noise. A straight wall fits to the noise however
+/// long it is; a segment that spans a desk and the wall behind it, a bent edge or a shelf fits
+/// several times worse, its direction is none of its surfaces', and counted by length alone it
+/// outvotes a clean wall. On the development log such segments (rms 0.03 to 0.05 m over 0.6 to
+/// 1.5 m, their fitted direction swinging 10 degrees from one scan to the next) carried the
+/// heading 10 degrees off for frames at a time.
+pub fn evidence_count(l: &Line, min_line: f64, noise: Option<f64>) -> f64 {
     let count = l.length / min_line.max(1e-3);
-    if by_fit {
-        count * FIT_NOISE_FLOOR_M / l.rms.max(FIT_NOISE_FLOOR_M)
-    } else {
-        count
+    match noise {
+        Some(noise) => count * noise / l.rms.max(noise),
+        None => count,
     }
+}
+
+/// The scan's range noise as its lines show it: the median fit rms of its voting lines (into
+/// `scratch`), at least `FIT_NOISE_FLOOR_M`. Scanners differ (1 cm for a SICK, 3 cm for a
+/// UTM-30LX): in a scan whose lines fit at 3 cm, a line at 3 cm is a straight one. The median,
+/// not the straightest line: a short line of few points can fit below the noise by chance.
+pub fn scan_noise(lines: &[Line], min_line: f64, scratch: &mut Vec<f64>) -> f64 {
+    scratch.clear();
+    scratch.extend(lines.iter().filter(|l| l.length >= min_line).map(|l| l.rms));
+    if scratch.is_empty() {
+        return FIT_NOISE_FLOOR_M;
+    }
+    let mid = scratch.len() / 2;
+    let (_, median, _) = scratch.select_nth_unstable_by(mid, f64::total_cmp);
+    median.max(FIT_NOISE_FLOOR_M)
 }
 
 /// Standard deviation of a line's direction as evidence of a wall, radians: the scanner's noise
@@ -206,10 +220,13 @@ impl HeadingTracker {
         };
         self.evidence.clear();
         self.votes.clear();
+        let noise = p
+            .count_by_fit
+            .then(|| scan_noise(lines, self.min_line, &mut self.rms));
         for l in lines.iter().filter(|l| l.length >= self.min_line) {
             let residual = heading_residual(pred, l.direction(), self.alpha);
             let sigma = shape_sigma(l).hypot(p.grid_sigma);
-            let count = evidence_count(l, self.min_line, p.count_by_fit);
+            let count = evidence_count(l, self.min_line, noise);
             self.evidence.push(Evidence {
                 residual,
                 sigma,
@@ -333,7 +350,11 @@ mod tests {
             let ev = |l: &Line, r: f64| Evidence {
                 residual: deg(r),
                 sigma: shape_sigma(l).hypot(deg(2.0)),
-                count: evidence_count(l, 0.4, by_fit),
+                count: evidence_count(
+                    l,
+                    0.4,
+                    by_fit.then(|| scan_noise(&[wall, wall, ragged], 0.4, &mut Vec::new())),
+                ),
             };
             b.update(&[ev(&wall, 0.5), ev(&ragged, -10.0)], 0.5);
             b.best().to_degrees()
@@ -345,7 +366,20 @@ mod tests {
             "{}",
             belief_of(false)
         );
-        assert!(evidence_count(&wall, 0.4, true) == evidence_count(&wall, 0.4, false));
+        let noise = Some(scan_noise(&[wall, wall, ragged], 0.4, &mut Vec::new()));
+        assert_eq!(
+            noise,
+            Some(FIT_NOISE_FLOOR_M),
+            "the floor: the wall fits below it"
+        );
+        assert!(evidence_count(&wall, 0.4, noise) == evidence_count(&wall, 0.4, None));
+        // At a UTM-30LX's 3 cm every straight line fits at 3 cm: none counts less.
+        let utm = [fitted(0.9, 50, 0.03), fitted(1.5, 66, 0.032)];
+        let noise = Some(scan_noise(&utm, 0.4, &mut Vec::new()));
+        for l in &utm {
+            let ratio = evidence_count(l, 0.4, noise) / evidence_count(l, 0.4, None);
+            assert!(ratio > 0.9, "{ratio}");
+        }
     }
 
     #[test]
