@@ -218,7 +218,7 @@ def main() -> int:
         "## The harness: lockstep speed with the reference navigator (flying)",
         "",
         f"Each fixture flown by this checkout and by the harness of commit "
-        f"{bench_lockstep.BASELINE[:8]} (before the compiled kernels and the batched streams; "
+        f"{bench_lockstep.BASELINE[:8]} (before the second round of lockstep speed-ups; its compiled kernels built; "
         "the same navigator binary), one after the other, pinned to one CPU with the navigator. "
         "Wall time is the whole run (set-up, flight, judge, report, PNG); harness CPU is this "
         f"process's. Machine load (1-minute average) when this was written: {os.getloadavg()[0]:.1f}.",

@@ -6,9 +6,11 @@ ray-casting cost of one 1081-beam scan against a 200-wall building.
 [--baseline [COMMIT]]`
 
 With `--baseline` the same figures are measured for an earlier commit too (default `BASELINE`,
-the harness before the compiled kernels and the batched streams), in the same run: its tree is
-exported with `git archive` and its own copy of this script flies the same scenario, with the
-same navigator binary, alternating with this checkout's flights so both see the same machine.
+the harness before the lockstep work of issue 13's second round), in the same run: its tree is
+exported with `git archive`, its compiled kernels built there when it has them (`kernels/`, so
+both harnesses cast rays the same way), and its own copy of this script flies the same scenario,
+with the same navigator binary, alternating with this checkout's flights so both see the same
+machine.
 
 By default the process and the navigator it starts are pinned to one CPU (the first this process
 may use), so the figure includes the navigator's own cost, as on a one-core machine. Wall time
@@ -42,9 +44,9 @@ from harness.raycast import ScannerView  # noqa: E402
 from harness.run import RunOptions, run_scenario  # noqa: E402
 from tests.world.test_raycast_bench import building_200_walls  # noqa: E402
 
-# The harness before this file's comparison began: numpy ray casting, one loop iteration per
-# stream message (docs/BENCHMARKS.md, lockstep section).
-BASELINE = "f4aaf08712c26e7a7af2e417f8aac2dfe202559e"
+# The harness before the second round of lockstep speed-ups (compiled ray casting and batched
+# streams already in; docs/BENCHMARKS.md, lockstep section).
+BASELINE = "74332bc6622215d6882c423e9fd379b4ec1dd1ab"
 _RUN_LINE = re.compile(r"run \d+: ([\d.]+) s simulated, ([\d.]+) s wall .*flight ([\d.]+) s .*"
                        r"CPU harness ([\d.]+) s, navigator ([\d.]+) s; (passed|FAILED)")
 _RAYCAST_LINE = re.compile(r"raycast: .* median ([\d.]+) ms, min ([\d.]+) ms")
@@ -107,17 +109,27 @@ def raycast_ms(runs: int = 200) -> tuple[float, float]:
 
 
 def export_tree(commit: str, dest: Path) -> Path:
-    """The repository's files at `commit` under `dest` (no .git, nothing built)."""
+    """The repository's files at `commit` under `dest` (no .git), with its compiled kernels built
+    when it has them (a crate without dependencies: seconds, offline)."""
     archive = subprocess.run(["git", "-C", str(REPO_ROOT), "archive", "--format=tar", commit],
                              check=True, capture_output=True).stdout
     subprocess.run(["tar", "-x", "-C", str(dest)], input=archive, check=True)
+    if (dest / "kernels" / "Cargo.toml").exists():
+        subprocess.run(["cargo", "build", "--release", "--locked", "--quiet"], cwd=dest / "kernels",
+                       check=True)
     return dest
+
+
+def _baseline_env(tree: Path) -> dict[str, str]:
+    """The baseline flies with its compiled kernels when it has them, numpy otherwise."""
+    built = any((tree / "kernels" / "target" / "release").glob("libhil_kernels.*"))
+    return {**os.environ, "HIL_KERNEL": "require" if built else "numpy"}
 
 
 def fly_baseline(tree: Path, name: str, nav: str) -> dict:
     """One flight of `name` by the exported tree's own bench script (its harness, our navigator
     binary), figures parsed from what it prints."""
-    env = {**os.environ, "HIL_KERNEL": "numpy"}
+    env = _baseline_env(tree)
     out = subprocess.run([sys.executable, str(tree / "tools" / "bench_lockstep.py"), "-n", "1",
                           "--scenario", name, "--nav", nav, "--no-raycast", "--no-pin"],
                          cwd=tree, env=env, capture_output=True, text=True, check=True).stdout
@@ -131,7 +143,7 @@ def fly_baseline(tree: Path, name: str, nav: str) -> dict:
 
 def baseline_raycast_ms(tree: Path) -> tuple[float, float]:
     out = subprocess.run([sys.executable, str(tree / "tools" / "bench_lockstep.py"), "-n", "0",
-                          "--no-pin"], cwd=tree, env={**os.environ, "HIL_KERNEL": "numpy"},
+                          "--no-pin"], cwd=tree, env=_baseline_env(tree),
                          capture_output=True, text=True, check=True).stdout
     m = _RAYCAST_LINE.search(out)
     if m is None:
