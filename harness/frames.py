@@ -80,6 +80,16 @@ class MapFrame:
         dx, dy = xyz[..., 0] - self.x0, xyz[..., 1] - self.y0
         return np.stack([c * dx + s * dy, -s * dx + c * dy, xyz[..., 2] - self.z0], axis=-1)
 
+    def pose_world_to_map(self, x: float, y: float, z: float,
+                          yaw: float) -> tuple[float, float, float, float]:
+        """One world pose (position, heading) in the map frame on plain floats: the operations
+        of `world_to_map` and `yaw_world_to_map` in their order (the truth sampler's, 50 Hz)."""
+        c, s = math.cos(self.yaw_rad), math.sin(self.yaw_rad)
+        dx, dy = x - self.x0, y - self.y0
+        a = yaw - self.yaw_rad
+        return (c * dx + s * dy, -s * dx + c * dy, z - self.z0,
+                math.pi - (math.pi - a) % (2 * math.pi))  # wrap_pi: Python's % is np.mod's
+
     def map_to_world(self, xyz: np.ndarray) -> np.ndarray:
         """Points (..., 3) from the map frame into world ENU."""
         xyz = np.asarray(xyz, dtype=float)

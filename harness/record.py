@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -76,6 +77,8 @@ class Recorder:
         self._raw_channels: dict[tuple[str, str], int] = {}
         for name, data in (metadata or {}).items():
             self._w.add_metadata(name, data)
+        self._pose_msg = PoseInFrame(pose=Pose(position=Vector3(), orientation=Quaternion()))
+        self._tf_msg = FrameTransform(translation=Vector3(), rotation=Quaternion())
 
     # --- channels ----------------------------------------------------------------------------
 
@@ -147,21 +150,25 @@ class Recorder:
         msg.pose.orientation.w = 1.0
         self.proto(topic, t, msg)
 
-    def pose(self, topic: str, t: float, frame_id: str, xyz: tuple, rpy: tuple) -> None:
-        msg = PoseInFrame(
-            frame_id=frame_id,
-            pose=Pose(position=Vector3(x=xyz[0], y=xyz[1], z=xyz[2]), orientation=_quat(*rpy)),
-        )
+    def pose(self, topic: str, t: float, frame_id: str, xyz: Sequence[float],
+             rpy: Sequence[float]) -> None:
+        # One message filled anew each time (every field is set): the bytes of a new one, in
+        # half the time at the truth sampler's rate.
+        msg = self._pose_msg
+        msg.frame_id = frame_id
+        p = msg.pose.position
+        p.x, p.y, p.z = xyz
+        msg.pose.orientation.CopyFrom(_quat(*rpy))
         msg.timestamp.FromNanoseconds(ns(t))
         self.proto(topic, t, msg)
 
-    def transform(self, t: float, parent: str, child: str, xyz: tuple, rpy: tuple) -> None:
-        msg = FrameTransform(
-            parent_frame_id=parent,
-            child_frame_id=child,
-            translation=Vector3(x=xyz[0], y=xyz[1], z=xyz[2]),
-            rotation=_quat(*rpy),
-        )
+    def transform(self, t: float, parent: str, child: str, xyz: Sequence[float],
+                  rpy: Sequence[float]) -> None:
+        msg = self._tf_msg
+        msg.parent_frame_id, msg.child_frame_id = parent, child
+        p = msg.translation
+        p.x, p.y, p.z = xyz
+        msg.rotation.CopyFrom(_quat(*rpy))
         msg.timestamp.FromNanoseconds(ns(t))
         self.proto("/tf", t, msg)
 

@@ -240,9 +240,9 @@ class Rig:
         m = dev.model
         self._scan_time = now - m.period_s + m.period_s * m.afrt / m.ares
         self.scan_times.append(self._scan_time)
-        p = self.vehicle.pose_at(np.array([self._scan_time]))[0]
+        p = self.vehicle.pose_at(np.array([self._scan_time]))[0].tolist()
         self._truth_at(self._scan_time, p)
-        self.rec.pose(TRUTH, self._scan_time, "world", tuple(p[:3]), tuple(p[3:]))
+        self.rec.pose(TRUTH, self._scan_time, "world", p[:3], p[3:])
         got = scan_ranges(dev)
         if got is not None:
             r, ang = got
@@ -272,18 +272,18 @@ class Rig:
             self.rec.laser_scan("/lidar_v/scan", now, "lidar_v", float(ang[0]), float(ang[-1]),
                                 np.where(np.isfinite(r), r, 0.0).tolist())
 
-    def _truth_at(self, t: float, p: np.ndarray) -> None:
-        m = self.frame.world_to_map(p[:3])
-        yaw_m = float(self.frame.yaw_world_to_map(p[5]))
-        self.truth_rows.append((t, float(m[0]), float(m[1]), float(m[2]), yaw_m))
+    def _truth_at(self, t: float, p: list[float]) -> None:
+        """A truth row (map frame) from a world pose x, y, z, roll, pitch, yaw."""
+        self.truth_rows.append((t, *self.frame.pose_world_to_map(p[0], p[1], p[2], p[5])))
 
     def _sample(self, now: float) -> None:
-        p = self.vehicle.pose()
-        self._truth_at(now, p)
-        if self.flight_start is None and p[2] - self.sc.world.floor_m > 0.3:
+        s = self.vehicle.state
+        xyz, rpy = s.pos.tolist(), [s.roll, s.pitch, s.yaw]
+        self._truth_at(now, xyz + rpy)
+        if self.flight_start is None and xyz[2] - self.sc.world.floor_m > 0.3:
             self.flight_start = now
-        self.rec.pose(TRUTH, now, "world", tuple(p[:3]), tuple(p[3:]))
-        self.rec.transform(now, "world", "base_link", tuple(p[:3]), tuple(p[3:]))
+        self.rec.pose(TRUTH, now, "world", xyz, rpy)
+        self.rec.transform(now, "world", "base_link", xyz, rpy)
 
     def _record_world(self) -> None:
         colours = {0: (0.2, 0.2, 0.2, 0.9), 1: (0.5, 0.25, 0.6, 0.9), 2: (0.25, 0.65, 0.85, 0.35)}

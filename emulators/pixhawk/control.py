@@ -18,6 +18,7 @@ setpoint (MAVSDK's `set_acceleration_ned`) goes to the plant directly.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -90,7 +91,7 @@ class PositionController:
         or it would wind up and throw the vehicle at lift-off."""
         self._vel_int[:] = 0.0
 
-    def update(self, sp: Setpoint, pos: np.ndarray, vel: np.ndarray, yaw: float,
+    def update(self, sp: Setpoint, pos: Sequence[float], vel: Sequence[float], yaw: float,
                dt: float) -> ControlOutput:
         P = self.params
         # --- horizontal ---

@@ -27,6 +27,7 @@ position is valid while vision is fresh.
 
 from __future__ import annotations
 
+import math
 from collections import deque
 from dataclasses import dataclass
 
@@ -84,6 +85,11 @@ class VisionEstimator:
         self._last_sample = sample
         self._fuse(sample, true_pos_ned, true_yaw_ned)
 
+    @property
+    def delayed_pending(self) -> bool:
+        """Whether `poll` has delayed samples to look at (the outer loop asks every step)."""
+        return bool(self._delayed)
+
     def poll(self, now: float, true_pos_ned: np.ndarray, true_yaw_ned: float) -> None:
         """Fuse delayed samples whose time has come. EKF2 takes them as *current* measurements
         (its EKF2_EV_DELAY does not know about the injected delay), so the estimate is pulled
@@ -136,6 +142,23 @@ class VisionEstimator:
 
     def to_estimate(self, p_true: np.ndarray) -> np.ndarray:
         return rot_z(self.delta, p_true) + self.t_off
+
+    def state_to_estimate(self, p_true: tuple[float, float, float],
+                          v_true: tuple[float, float, float]) -> tuple[tuple[float, ...], tuple[float, ...]]:
+        """`to_estimate(p_true)` and `vec_to_estimate(v_true)` on plain floats: the same
+        operations in the same order (rot_z, then the offset), without arrays, for the outer
+        loop at every plant step."""
+        c, s = math.cos(self.delta), math.sin(self.delta)
+        tx, ty, tz = self.t_off.tolist()
+        pn, pe, pd = p_true
+        vn, ve, vd = v_true
+        return ((c * pn - s * pe + tx, s * pn + c * pe + ty, pd + tz),
+                (c * vn - s * ve, s * vn + c * ve, vd))
+
+    def acc_to_true(self, an: float, ae: float) -> tuple[float, float]:
+        """`vec_to_true((an, ae, 0))[:2]` on plain floats (the same operations and order)."""
+        c, s = math.cos(-self.delta), math.sin(-self.delta)
+        return c * an - s * ae, s * an + c * ae
 
     def vec_to_estimate(self, v_true: np.ndarray) -> np.ndarray:
         return rot_z(self.delta, v_true)

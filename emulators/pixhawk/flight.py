@@ -19,7 +19,7 @@ from pymavlink.dialects.v20 import common as mavlink
 from emulators.pixhawk import modes
 from emulators.pixhawk.context import Autopilot
 from emulators.pixhawk.control import Setpoint
-from emulators.pixhawk.frames import ned_to_enu, yaw_ned_to_enu
+from emulators.pixhawk.frames import yaw_ned_to_enu
 from emulators.pixhawk.vehicle import Command
 
 M = mavlink
@@ -28,8 +28,9 @@ OBL_ACT_LAND = 4  # COM_OBL_RC_ACT value for "land"; every other value holds (no
 
 
 def control_step(stub: Autopilot, t: float) -> None:
-    p_true, yaw_true = stub.true_ned()
-    stub.estimator.poll(t, p_true, yaw_true)
+    if stub.estimator.delayed_pending:
+        p_true, yaw_true = stub.true_ned()
+        stub.estimator.poll(t, p_true, yaw_true)
     failsafes(stub, t)
     v = stub.vehicle
     if not stub.armed:
@@ -38,12 +39,11 @@ def control_step(stub: Autopilot, t: float) -> None:
     sp = active_setpoint(stub, t)
     if v.state.landed:
         stub.controller.reset_integral()
-    p, vel = stub.estimated_position()
+    p, vel = stub.estimated_state()
     out = stub.controller.update(sp, p, vel, stub.estimated_yaw(), v.p.dt)
-    acc_true = stub.estimator.vec_to_true(np.array([out.acc_xy[0], out.acc_xy[1], 0.0]))
-    acc_enu = ned_to_enu(acc_true)
+    north, east = stub.estimator.acc_to_true(float(out.acc_xy[0]), float(out.acc_xy[1]))
     v.command = Command(
-        accel_xy=(float(acc_enu[0]), float(acc_enu[1])),
+        accel_xy=(east, north),  # NED -> ENU
         vz=None if out.vz is None else -out.vz,
         az=None if out.az is None else -out.az,
         yaw=yaw_ned_to_enu(stub.estimator.yaw_to_true(out.yaw)),

@@ -269,6 +269,13 @@ class PixhawkStub(LoopDevice):
         v = self.estimator.vec_to_estimate(enu_to_ned(s.vel))
         return p, v
 
+    def estimated_state(self) -> tuple[tuple[float, ...], tuple[float, ...]]:
+        """`estimated_position()` as plain floats (the outer loop's, every plant step)."""
+        s = self.vehicle.state
+        x, y, z = s.pos.tolist()
+        vx, vy, vz = s.vel.tolist()
+        return self.estimator.state_to_estimate((y, x, -z), (vy, vx, -vz))  # ENU -> NED
+
     def estimated_yaw(self) -> float:
         return self.estimator.yaw_to_estimate(yaw_enu_to_ned(self.vehicle.state.yaw))
 
