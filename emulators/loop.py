@@ -115,6 +115,7 @@ class EventLoop:
         self.lead_s = 0.0
         self._wall = wall
         self._devices: list[Device] = []
+        self._devices_changed = 0  # a batch that saw the list change ends (`_run_batch`)
         self._hold: Hold | None = None
         self._wall0 = wall()
         self._sim0 = self.clock.now
@@ -129,16 +130,18 @@ class EventLoop:
         self.read_only_while_held = read_only_while_held and mode == "lockstep"
         # Called at the end of every iteration: deferred output goes out (`pty.OutputBatch`).
         self._flushes: list[Callable[[], None]] = []
-        self._batch: tuple[frozenset[int], Callable[[], bool]] | None = None
+        self._batch: tuple[frozenset[int], Callable[[], bool], frozenset[int]] | None = None
 
     def add(self, device: Device) -> None:
         self._devices.append(device)
+        self._devices_changed += 1
 
     def remove(self, device: Device) -> None:
         self._devices.remove(device)
+        self._devices_changed += 1
 
     def batch_while_alone(self, devices: Device | Iterable[Device],
-                          unobserved: Callable[[], bool]) -> None:
+                          unobserved: Callable[[], bool], steady: Iterable[Device] = ()) -> None:
         """Lockstep: run the events of `devices` (the plant's fixed steps, the autopilot's
         streams, the truth sampler) one instant after another in one iteration while only they
         are due and `unobserved()` says nothing outside the loop would act on the instants in
@@ -146,9 +149,13 @@ class EventLoop:
         is dispatched exactly as an iteration of its own would be; what is skipped between them
         is the readiness poll, which in lockstep without a hold only depends on the wall clock,
         and the flush: their output goes out at the end of the batch, one tap per instant, in
-        one write per port. `run(until=...)` may then pass `until` by a batch."""
+        one write per port. `run(until=...)` may then pass `until` by a batch.
+
+        `steady` devices are those whose next event time nothing the members do can change
+        (they act on their own events and on bytes read, and a batch reads none): the batch asks
+        them once, not at every instant."""
         members = (devices,) if not isinstance(devices, Iterable) else tuple(devices)
-        self._batch = (frozenset(map(id, members)), unobserved)
+        self._batch = (frozenset(map(id, members)), unobserved, frozenset(map(id, steady)))
 
     def add_flush(self, flush: Callable[[], None]) -> None:
         """`flush()` runs at the end of every iteration, before the loop next waits."""
@@ -271,9 +278,9 @@ class EventLoop:
         if self._batch is not None and self.mode == "lockstep":
             self._run_batch(*self._batch)
 
-    def _dispatch(self) -> None:
+    def _dispatch(self, devices: Iterable[Device] | None = None) -> None:
         self.stats.events += 1
-        for d in list(self._devices):
+        for d in list(self._devices) if devices is None else devices:
             t = d.next_event_time()
             if t is not None and t <= self.clock.now:
                 d.advance(self.clock.now)
@@ -281,10 +288,21 @@ class EventLoop:
                 # others' events at this same instant still run, in order, before time stands
                 # still.
 
-    def _run_batch(self, members: frozenset[int], unobserved: Callable[[], bool]) -> None:
-        while self._hold is None and unobserved():
-            t_member = t_other = None
-            for d in self._devices:
+    def _run_batch(self, members: frozenset[int], unobserved: Callable[[], bool],
+                   steady: frozenset[int]) -> None:
+        # The steady devices' earliest event, asked once; the rest (in the loop's order) at
+        # every instant. An instant the batch runs is before every steady event, so those
+        # devices have nothing due in it and its dispatch can pass them by.
+        t_steady = None
+        live, version = [], self._devices_changed
+        for d in self._devices:
+            if id(d) not in steady:
+                live.append(d)
+            elif (u := d.next_event_time()) is not None and (t_steady is None or u < t_steady):
+                t_steady = u
+        while self._hold is None and unobserved() and self._devices_changed == version:
+            t_member, t_other = None, t_steady
+            for d in live:
                 u = d.next_event_time()
                 if u is None:
                     continue
@@ -296,7 +314,7 @@ class EventLoop:
             if t_member is None or (t_other is not None and t_other <= t_member):
                 return  # nothing of ours is due, or someone else is: an iteration of its own
             self.clock.now = max(self.clock.now, t_member)
-            self._dispatch()
+            self._dispatch(live)
 
     def run(self, until: float | None = None, stop: Callable[[], bool] | None = None) -> None:
         """Run until simulated time reaches `until`, or `stop()` is true."""

@@ -180,7 +180,10 @@ class Rig:
         # (or fault) events run in one iteration while the session would see nothing to act on
         # (see `_unobserved`); their bytes go out together before the next scan.
         self._mission_done_seen = False
-        self.loop.batch_while_alone((self.vehicle, self.stub, sampler), self._unobserved)
+        # The scanners and the fault schedule act on their own events and on bytes read (never
+        # in a batch): nothing the plant or the autopilot does moves their next event.
+        self.loop.batch_while_alone((self.vehicle, self.stub, sampler), self._unobserved,
+                                    steady=(self.lidar_h, self.lidar_v, self.faults))
         self._record_world()
         self.emitter = pace(self.loop, self.paced_ports) if self._pace else None  # last: a thread
 
