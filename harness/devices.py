@@ -9,7 +9,6 @@ there too.
 
 from __future__ import annotations
 
-import math
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
@@ -189,10 +188,6 @@ def scan_ranges(dev: ScipDevice) -> tuple[np.ndarray, np.ndarray] | None:
     last = dev.sampler.last
     if last is None:
         return None
-    dist = last[0].astype(float)
-    m = dev.model
-    steps = np.arange(len(dist))
-    keep = (steps >= m.amin) & (steps <= m.amax)
-    r = np.where(dist[keep] >= m.dmin, dist[keep] / 1000.0, np.inf)
-    ang = (steps[keep] - m.afrt) * (2 * math.pi / m.ares)
-    return r, ang
+    d = last[0][dev.sampler.measurable].astype(float)
+    r = np.where(d >= dev.model.dmin, d / 1000.0, np.inf)
+    return r, dev.sampler.angles  # the sampler's own (steps - AFRT) * 2 pi / ARES: not to be written

@@ -58,10 +58,14 @@ def decode_array(data: bytes, chars: int) -> np.ndarray:
 def data_lines(payload: bytes) -> list[bytes]:
     """Cut encoded data into 64-character lines, each followed by its sum. Values straddle lines,
     and a payload that is a multiple of 64 gets no extra empty line (docs/SCIP.md 2.12)."""
-    return [
-        payload[i : i + BLOCK] + checksum(payload[i : i + BLOCK])
-        for i in range(0, len(payload), BLOCK)
-    ]
+    n = len(payload)
+    lines = -(-n // BLOCK)
+    # Every line's `checksum` at once (zeros pad the last line and add nothing to its sum).
+    padded = np.zeros(lines * BLOCK, dtype=np.uint8)
+    padded[:n] = np.frombuffer(payload, dtype=np.uint8)
+    sums = ((padded.reshape(lines, BLOCK).sum(axis=1, dtype=np.int64) & 0x3F) + 0x30)
+    sums_b = sums.astype(np.uint8).tobytes()
+    return [payload[i * BLOCK : (i + 1) * BLOCK] + sums_b[i : i + 1] for i in range(lines)]
 
 
 def status_line(status: bytes) -> bytes:

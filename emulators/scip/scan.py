@@ -25,8 +25,9 @@ class ScanSampler:
         # The newest revolution measured (the harness records it beside the bytes).
         self.last: tuple[np.ndarray, np.ndarray] | None = None
         steps = np.arange(model.last_step + 1)
-        self._measurable = (steps >= model.amin) & (steps <= model.amax)
-        self._steps = steps[self._measurable]
+        # Which steps measure (AMIN..AMAX) and their angles; the harness reads both per scan.
+        self.measurable = (steps >= model.amin) & (steps <= model.amax)
+        self._steps = steps[self.measurable]
         self.angles = (self._steps - model.afrt) * (2.0 * np.pi / model.ares)
         n, c = model.noise, model.errors
         self._compiled = compiled.ScanModel(
@@ -51,8 +52,8 @@ class ScanSampler:
         else:
             dist, inten = self._codes(np.asarray(rng_m, dtype=float), np.asarray(weak, dtype=bool),
                                       normal)
-        full_d[self._measurable] = dist
-        full_i[self._measurable] = inten
+        full_d[self.measurable] = dist
+        full_i[self.measurable] = inten
         if len(self._cache) > 4:
             self._cache.pop(next(iter(self._cache)))
         self._cache[t0] = (full_d, full_i)
