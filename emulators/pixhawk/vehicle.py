@@ -232,7 +232,7 @@ class Vehicle(LoopDevice):
             return 0.0
         failed = self.motors_failed
         if not failed:
-            return self.p.motors / self.p.motors
+            return 1.0  # motors / motors
         working = self.p.motors - len(failed & set(range(1, self.p.motors + 1)))
         return working / self.p.motors
 
@@ -245,8 +245,7 @@ class Vehicle(LoopDevice):
         dt = p.dt
         thrust_frac = self._thrust_fraction()
         powered = thrust_frac > 0.0
-        v = s.vel
-        vx, vy, vz = float(v[0]), float(v[1]), float(v[2])
+        vx, vy, vz = s.vel.tolist()
 
         # Vertical: velocity loop -> acceleration target -> lag.
         if c.az is not None:
@@ -297,11 +296,11 @@ class Vehicle(LoopDevice):
         cy, sy = math.cos(s.yaw), math.sin(s.yaw)
         bx, by, bz = cr * sp * cy + sr * sy, cr * sp * sy - sr * cy, cr * cp
         thrust = max(0.0, (G + s.az_actual) / max(bz, 0.2)) * thrust_frac if powered else 0.0
-        w = self.wind
+        wx, wy, wz = self.wind.tolist()
         drag = p.drag_per_s
-        accx = thrust * bx - drag * (vx - float(w[0]))
-        accy = thrust * by - drag * (vy - float(w[1]))
-        accz = thrust * bz - drag * (vz - float(w[2]))
+        accx = thrust * bx - drag * (vx - wx)
+        accy = thrust * by - drag * (vy - wy)
+        accz = thrust * bz - drag * (vz - wz)
         accz -= G
         if p.turbulence_std > 0:
             tx, ty, tz = self.rng.normal(0.0, p.turbulence_std, 3).tolist()
@@ -312,10 +311,10 @@ class Vehicle(LoopDevice):
         vx = vx + accx * dt
         vy = vy + accy * dt
         vz = vz + accz * dt
-        q = s.pos
-        px = float(q[0]) + vx * dt
-        py = float(q[1]) + vy * dt
-        pz = float(q[2]) + vz * dt
+        qx, qy, qz = s.pos.tolist()
+        px = qx + vx * dt
+        py = qy + vy * dt
+        pz = qz + vz * dt
         # Ground contact: the floor pushes back; resting on it there is no sliding.
         ground = self.ground_z
         if pz <= ground:

@@ -87,7 +87,7 @@ def _grid(world: World, radius: float) -> _Grid:
 def collision(world: World, pos: np.ndarray | tuple[float, float, float], radius: float,
               height: float) -> Hit | None:
     """The deepest intersection of the cylinder with anything in `world`, or None."""
-    x, y, z = (float(v) for v in pos)
+    x, y, z = map(float, pos)
     lo, hi = z, z + height
     best: Hit | None = None
     if not _grid(world, radius).near(x, y):
