@@ -59,6 +59,8 @@ class ImpairedView:
 
     def cast(self, times: np.ndarray, angles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         r, weak = self.view.cast(times, angles)
+        if not self.obstacles and self.noise is None and self.dropout is None:
+            return r, weak  # no impairment switched on: nothing needs the scan's time
         t = float(np.mean(times)) if len(times) else 0.0
         live = [o for o in self.obstacles if o.t0 <= t <= o.t1]
         if live:

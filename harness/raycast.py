@@ -302,7 +302,9 @@ class ScannerView:
     def rays(self, times: np.ndarray, angles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """World origins and unit directions (N, 3) of beams at `angles` (rad) and `times` (s)."""
         angles = np.asarray(angles, dtype=float).ravel()
-        times = np.broadcast_to(np.asarray(times, dtype=float), angles.shape)
+        times = np.asarray(times, dtype=float)
+        if times.shape != angles.shape:  # one time for every beam, or a time per beam already
+            times = np.broadcast_to(times, angles.shape)
         pose = np.asarray(self.pose_at(times), dtype=float).reshape(-1, 6)
         rb = rpy_matrices(pose[:, 3], pose[:, 4], pose[:, 5])
         cached = self._beams
