@@ -118,19 +118,23 @@ def lockstep_speed(tmp: Path) -> list[dict]:
     rows = []
     try:
         for name in FIXTURES:
-            cpu0 = time.process_time()
-            res = _run(find_scenario(name), None, tmp / f"ls-{name}")
-            cpu = time.process_time() - cpu0
+            now = bench_lockstep.fly(name, None, tmp / f"ls-{name}")
+            res = now["result"]
             base = bench_lockstep.fly_baseline(tree, name, str(REPO / "nav/target/release/orthonav"))
             med, p99 = _cost_ms(res)
-            rows.append({"scenario": name, "sim_s": res.sim_s, "wall_s": res.wall_s,
-                         "speed": res.sim_s / res.wall_s, "cpu_s": cpu,
+            rows.append({"scenario": name, "sim_s": res.sim_s, "wall_s": now["wall"],
+                         "speed": res.sim_s / now["wall"], "cpu_s": now["cpu"],
+                         "nav_cpu_s": now["nav_cpu"],
+                         "per_cpu": res.sim_s / (now["cpu"] + now["nav_cpu"]),
                          "base_wall_s": base["wall"], "base_speed": base["sim"] / base["wall"],
-                         "base_cpu_s": base["cpu"], "passed": res.passed and base["passed"],
-                         "cost_ms": med, "cost_p99_ms": p99})
-            print(f"  lockstep {name:12s} {res.sim_s:6.1f} s simulated in {res.wall_s:5.1f} s wall "
-                  f"({res.sim_s / res.wall_s:.1f}x); baseline {base['wall']:5.1f} s "
-                  f"({base['sim'] / base['wall']:.1f}x)", flush=True)
+                         "base_cpu_s": base["cpu"], "base_nav_cpu_s": base["nav_cpu"],
+                         "base_per_cpu": base["sim"] / (base["cpu"] + base["nav_cpu"]),
+                         "passed": res.passed and base["passed"], "cost_ms": med, "cost_p99_ms": p99})
+            print(f"  lockstep {name:12s} {res.sim_s:6.1f} s simulated in {now['wall']:5.1f} s wall "
+                  f"({res.sim_s / now['wall']:.1f}x), CPU {now['cpu']:.2f} s + navigator "
+                  f"{now['nav_cpu']:.2f} s; baseline {base['wall']:5.1f} s "
+                  f"({base['sim'] / base['wall']:.1f}x), CPU {base['cpu']:.2f} s + "
+                  f"{base['nav_cpu']:.2f} s", flush=True)
     finally:
         os.sched_setaffinity(0, cpus)
     return rows
@@ -227,6 +231,9 @@ def main() -> int:
                      ("wall s before", "base_wall_s", ".1f"), ("wall s", "wall_s", ".1f"),
                      ("speed x before", "base_speed", ".1f"), ("speed x", "speed", ".1f"),
                      ("harness CPU s before", "base_cpu_s", ".2f"), ("harness CPU s", "cpu_s", ".2f"),
+                     ("navigator CPU s before", "base_nav_cpu_s", ".2f"), ("navigator CPU s", "nav_cpu_s", ".2f"),
+                     ("simulated s per CPU s before", "base_per_cpu", ".1f"),
+                     ("simulated s per CPU s", "per_cpu", ".1f"),
                      ("passed", "passed", ""), ("orthonav cost median ms", "cost_ms", ".3f")]),
         "",
         *bench_realtime.section(rt, started),

@@ -83,7 +83,7 @@ def fly(name: str, nav: str | None, out: Path) -> dict:
     finally:
         session_mod.Session.drive = real_drive  # type: ignore[method-assign]
     return {"sim": res.sim_s, "wall": wall, "drive": drive_wall[0] if drive_wall else float("nan"),
-            "cpu": cpu, "nav_cpu": kids, "passed": res.passed}
+            "cpu": cpu, "nav_cpu": kids, "passed": res.passed, "result": res}
 
 
 def raycast_ms(runs: int = 200) -> tuple[float, float]:
