@@ -178,12 +178,10 @@ class Rig:
         self.loop.add(sampler)
         # The plant's steps, the autopilot's streams and the truth samples between two scanner
         # (or fault) events run in one iteration while the session would see nothing to act on
-        # (see `_unobserved`); their bytes go out together before the next scan.
+        # (see `_unobserved`); their bytes go out together before the next scan. The scanners
+        # and the fault schedule are steady: they act on their own events and bytes read.
         self._mission_done_seen = False
-        # The scanners and the fault schedule act on their own events and on bytes read (never
-        # in a batch): nothing the plant or the autopilot does moves their next event.
-        self.loop.batch_while_alone((self.vehicle, self.stub, sampler), self._unobserved,
-                                    steady=(self.lidar_h, self.lidar_v, self.faults))
+        self.loop.batch_while_alone((self.vehicle, self.stub, sampler), self._unobserved, steady=(self.lidar_h, self.lidar_v, self.faults))
         self._record_world()
         self.emitter = pace(self.loop, self.paced_ports) if self._pace else None  # last: a thread
 
@@ -275,8 +273,7 @@ class Rig:
             self.rec.laser_scan("/lidar_v/scan", now, "lidar_v", float(ang[0]), float(ang[-1]),
                                 np.where(np.isfinite(r), r, 0.0).tolist())
 
-    def _truth_at(self, t: float, p: list[float]) -> None:
-        """A truth row (map frame) from a world pose x, y, z, roll, pitch, yaw."""
+    def _truth_at(self, t: float, p: list[float]) -> None:  # p: world x, y, z, roll, pitch, yaw
         self.truth_rows.append((t, *self.frame.pose_world_to_map(p[0], p[1], p[2], p[5])))
 
     def _sample(self, now: float) -> None:
