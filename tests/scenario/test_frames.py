@@ -78,3 +78,18 @@ def test_mission_file_turned_frame(tmp_path: Path) -> None:
     w = m["waypoint"][0]
     # map x is world north (the grid direction nearest 100 deg): 3 m north is map (3, 0)
     assert (w["x"], w["y"], w["z"], w["yaw_deg"]) == pytest.approx((3.0, 0.0, 1.0, 0.0))
+
+
+def _bits(values) -> list[int]:
+    return np.asarray(values, dtype=float).view(np.int64).tolist()
+
+
+@given(st.floats(-50, 50), st.floats(-50, 50), st.floats(-5, 5),
+       st.one_of(st.floats(-20, 20), st.sampled_from([0.0, -0.0, math.pi, -math.pi, 3 * math.pi])),
+       st.floats(-math.pi, math.pi))
+def test_one_pose_to_the_map_on_floats_is_the_array_path_bit_for_bit(x, y, z, yaw, frame_yaw) -> None:
+    # The truth sampler's float path must round exactly as world_to_map and yaw_world_to_map.
+    frame = MapFrame(1.25, -3.5, 0.1, frame_yaw)
+    m = frame.world_to_map(np.array([x, y, z]))
+    want = [*m.tolist(), frame.yaw_world_to_map(yaw)]
+    assert _bits(frame.pose_world_to_map(x, y, z, yaw)) == _bits(want)
