@@ -137,6 +137,10 @@ def test_udp_discovery_streams_health_and_arming():
 
 def test_serial_offboard_position_velocity_acceleration():
     stub = PixhawkStub(Vehicle((1.0, -2.0, 0.0, 0.4)), companion="pty:", position_source="truth")
+    # At 4x, MAVSDK's 20 Hz (wall) setpoints are 5 Hz simulated, and a busy machine can hold its
+    # server for a wall quarter second: that would be the offboard loss this test is not about
+    # (test_offboard_loss_switches_to_hold is).
+    stub.params.set("COM_OF_LOSS_T", 5.0)
     reached: dict[str, float] = {}
 
     async def main() -> None:
@@ -162,12 +166,18 @@ def test_serial_offboard_position_velocity_acceleration():
                 stub.estimated_position()[1][1] - 1.0) < 0.05, 8.0, 0.5)
             assert ok, f"velocity not tracked: {stub.estimated_position()[1]}"
             # Acceleration: 0.5 m/s^2 north from rest in the north axis.
+            await bounded(off.set_acceleration_ned(AccelerationNed(0.5, 0.0, 0.0)))
+            # Measured from the setpoint's arrival at the stub, not from the call: the server
+            # may take a wall second (4 simulated) to pass it on.
+            ok = await asyncio.to_thread(runner.wait_sim, lambda: stub.setpoint is not None
+                                         and not math.isnan(stub.setpoint.acc[0]), 10.0)
+            assert ok, f"the acceleration setpoint never reached the stub: {stub.setpoint}"
             v_before = stub.estimated_position()[1][0]
             t_before = runner.now
-            await bounded(off.set_acceleration_ned(AccelerationNed(0.5, 0.0, 0.0)))
             await asyncio.to_thread(runner.wait_sim, lambda: False, 1.5)
             dv = stub.estimated_position()[1][0] - v_before
             dt = runner.now - t_before
+            assert stub.mode_name() == "OFFBOARD", stub.events[-3:]
             assert 0.25 * dt < dv < 0.6 * dt, f"north speed grew {dv:.2f} m/s in {dt:.2f} s"
             await bounded(off.stop())
             assert await first(tel.subscribe_flight_mode(), lambda f: f == FlightMode.HOLD, 3.0)
