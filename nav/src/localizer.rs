@@ -206,7 +206,9 @@ impl Localizer {
         let psi = hu.psi;
         self.turn
             .remember(&self.lines, psi, self.cfg.heading_min_line_m);
-        if self.cfg.turn_from_points {
+        // Only where the next frame may need the points' turn: without a gyro (sorting a
+        // UTM-30LX's points every frame doubled a frame's cost with one).
+        if self.cfg.turn_from_points && self.cfg.turn_from_scans && self.gyro_rate(att).is_none() {
             self.point_turn.remember(&self.pts, psi);
         }
         self.features_to_map(psi);
