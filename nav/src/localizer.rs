@@ -210,6 +210,9 @@ impl Localizer {
         // UTM-30LX's points every frame doubled a frame's cost with one).
         if self.cfg.turn_from_points && self.cfg.turn_from_scans && self.gyro_rate(att).is_none() {
             self.point_turn.remember(&self.pts, psi);
+        } else {
+            // Points older than the previous frame are no previous frame to turn from.
+            self.point_turn.forget();
         }
         self.features_to_map(psi);
         // Steps 5-7.

@@ -113,6 +113,11 @@ impl PointTurn {
         self.valid = !self.prev.is_empty();
     }
 
+    /// No previous frame to turn from (it was not kept).
+    pub fn forget(&mut self) {
+        self.valid = false;
+    }
+
     /// The turn from the previous frame to `points` (body frame, level), the vehicle having
     /// moved by `t_pred` (map axes), starting from each of `starts` (turns, radians); the
     /// alignment that matches the most points wins. None without a previous frame or when too
