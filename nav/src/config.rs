@@ -191,6 +191,26 @@ pub struct Config {
     pub dense_gate_m: f64,
     /// Scale of the refinement's Cauchy weight on a point's residual, metres.
     pub dense_cauchy_m: f64,
+    /// Where the feature solution rests on fewer than `surface_refine_below_matches` matches,
+    /// refine the translation with every point of the scan against the surfaces of the
+    /// reference's scan (beyond the paper; `refine_on_surfaces` in `nav/src/refine.rs`).
+    pub surface_refine: bool,
+    /// Refine on the surfaces only frames whose feature solution rests on fewer matches
+    /// (with more, the features pin the translation better than points 3 cm noisy do).
+    pub surface_refine_below_matches: usize,
+    /// The surface refinement's first pairing gate, metres (the next passes narrow it).
+    pub surface_gate_m: f64,
+    /// ... and its last gate, metres (about three times the range noise: a narrower one cuts
+    /// one side of the residuals off wherever the solution stands, and holds it there).
+    pub surface_gate_min_m: f64,
+    /// Each reference point's surface is fitted to the scan's points within this, metres.
+    pub surface_normal_radius_m: f64,
+    /// ... and kept only where their variance across the fit is under this share of that along.
+    pub surface_straightness: f64,
+    /// The surfaces keep one point every this far along the scan, metres.
+    pub surface_spacing_m: f64,
+    /// A point pairs with a reference point only when their surfaces face within this, degrees.
+    pub surface_normal_gate_deg: f64,
     /// Replace the keyframe when fewer matches than this remain.
     pub keyframe_min_matches: usize,
     /// Replace the keyframe after moving this far from it, metres.
@@ -381,6 +401,14 @@ impl Default for Config {
             dense_refine: false,
             dense_gate_m: 0.2,
             dense_cauchy_m: 0.03,
+            surface_refine: true,
+            surface_refine_below_matches: 5,
+            surface_gate_m: 0.3,
+            surface_gate_min_m: 0.045,
+            surface_normal_radius_m: 0.25,
+            surface_straightness: 0.2,
+            surface_spacing_m: 0.05,
+            surface_normal_gate_deg: 30.0,
             keyframe_min_matches: 4,
             keyframe_max_distance_m: 0.5,
             keyframe_max_turn_deg: 15.0,
@@ -471,8 +499,13 @@ impl Config {
     }
 
     /// The keys that must be positive, with their values.
-    fn positive_values(&self) -> [(&'static str, f64); 21] {
+    fn positive_values(&self) -> [(&'static str, f64); 26] {
         [
+            ("surface_spacing_m", self.surface_spacing_m),
+            ("surface_gate_min_m", self.surface_gate_min_m),
+            ("surface_straightness", self.surface_straightness),
+            ("surface_normal_radius_m", self.surface_normal_radius_m),
+            ("surface_gate_m", self.surface_gate_m),
             ("dense_gate_m", self.dense_gate_m),
             ("dense_cauchy_m", self.dense_cauchy_m),
             ("alpha_deg", self.alpha_deg),
@@ -498,8 +531,9 @@ impl Config {
     }
 
     /// The keys that must not be negative, with their values.
-    fn non_negative_values(&self) -> [(&'static str, f64); 51] {
+    fn non_negative_values(&self) -> [(&'static str, f64); 52] {
         [
+            ("surface_normal_gate_deg", self.surface_normal_gate_deg),
             ("integrity_min_line_share", self.integrity_min_line_share),
             ("integrity_max_line_rms_m", self.integrity_max_line_rms_m),
             (

@@ -1,7 +1,7 @@
 //! orthonav: the method of the paper as a library free of I/O, one module per step.
 //! The binary (`main.rs` and `app/`) wraps it with the serial devices and the command line.
 //!
-//! Dependencies point one way, in the order of the method: scan -> line_fit -> segmentation ->
+//! Dependencies point one way, in the order of the method: scan -> surfaces -> line_fit -> segmentation ->
 //! lines -> heading -> association -> odometry -> refine -> localizer -> integrity ->
 //! control/reference -> flight.
 
@@ -24,4 +24,5 @@ pub mod refine; // every point against the reference's lines (step 7 refined)
 pub mod scan; // SCIP geometry, raw scans to points
 pub mod scip; // SCIP 2.0 codec and stream parser (pure, no I/O)
 pub mod segmentation; // break at jumps, split, merge
+pub mod surfaces; // a scan's points with their surfaces' directions, for aligning scans
 pub mod tilt; // the horizontal acceleration a tilt implies

@@ -28,6 +28,7 @@ use crate::lines::{extract_features, flag_off_grid_features, FeatureParams, Line
 use crate::odometry::Weights;
 use crate::scan::{scan_to_points, BeamPoint, BeamTable, Plane, Projection, Scan, ScanGeometry};
 use crate::segmentation::{split_and_merge, SegParams};
+use crate::surfaces::Surfaces;
 
 /// Attitude from the autopilot as MAVLink gives it (NED/FRD: roll right-wing-down positive,
 /// pitch nose-up positive, yaw rate clockwise positive), radians and rad/s.
@@ -76,6 +77,8 @@ struct Reference {
     psi: f64,
     points: Vec<MapPoint>,
     lines: Vec<MapLine>,
+    /// Its scan's points and their surfaces (`surface_refine` only).
+    surfaces: Surfaces,
 }
 
 pub struct Localizer {
@@ -102,6 +105,8 @@ pub struct Localizer {
     cur_lines: Vec<MapLine>,
     /// Every point of the frame in map orientation (the dense refinement's).
     cur_dense: Vec<[f64; 2]>,
+    /// The frame's points and their surfaces (the surface refinement's).
+    cur_surfaces: Surfaces,
     point_matches: Vec<PointMatch>,
     line_matches: Vec<LineMatch>,
     reference: Reference,
@@ -163,6 +168,7 @@ impl Localizer {
             cur_points: Vec::with_capacity(128),
             cur_lines: Vec::with_capacity(64),
             cur_dense: Vec::with_capacity(beams),
+            cur_surfaces: Surfaces::default(),
             point_matches: Vec::with_capacity(128),
             line_matches: Vec::with_capacity(64),
             reference: Reference {

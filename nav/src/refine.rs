@@ -14,6 +14,7 @@
 
 use crate::association::MapLine;
 use crate::odometry::Normal;
+use crate::surfaces::Surfaces;
 
 /// How the refinement pairs and weighs, metres.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -98,6 +99,84 @@ fn nearest_line(lines: &[MapLine], x: [f64; 2], gate: f64, margin: f64) -> Optio
     best
 }
 
+/// How the surface refinement pairs and weighs, metres.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SurfaceParams {
+    /// The pairing gates, widest first; each runs up to `iterations` solves.
+    pub gates: [f64; 4],
+    pub iterations: usize,
+    /// Scale of the Cauchy weight `1 / (1 + (r / c)^2)` of a residual `r`.
+    pub cauchy: f64,
+    /// Fewer paired points than this keep the starting translation.
+    pub min_points: usize,
+    /// As `Weights::degeneracy_ratio`: weaker directions keep the starting translation.
+    pub degeneracy_ratio: f64,
+    /// A point pairs only with a reference point whose surface faces within this of its own
+    /// (cosine of the angle between the normals).
+    pub min_normal_cos: f64,
+}
+
+/// The translation refined from `t0` with `points` (this frame's, map orientation, relative to
+/// its vehicle) against the surfaces of the reference's scan: each point against the surface
+/// through its nearest reference point, as `refine` does against the reference's lines but with
+/// every surface the reference saw, straight or not (a chair, a shelf, a desk's edge). The
+/// number of points paired in the last pass; `t0` when too few pair or when fewer points lie on
+/// the surfaces after the refinement than before it.
+pub fn refine_on_surfaces(
+    points: &Surfaces,
+    surfaces: &Surfaces,
+    t0: [f64; 2],
+    p: &SurfaceParams,
+) -> ([f64; 2], usize) {
+    let mut t = t0;
+    let mut paired = 0;
+    for gate in p.gates {
+        for _ in 0..p.iterations {
+            let mut ne = Normal::default();
+            let mut n_used = 0;
+            for (q, nq) in points.iter() {
+                let x = [q[0] + t[0], q[1] + t[1]];
+                let Some((_, s, n)) = surfaces.nearest(x, gate) else {
+                    continue;
+                };
+                // A point the reference did not see (behind a door jamb it now sees past)
+                // lies nearest the occluding edge, whose surface faces another way.
+                if (n[0] * nq[0] + n[1] * nq[1]).abs() < p.min_normal_cos {
+                    continue;
+                }
+                let r = n[0] * (x[0] - s[0]) + n[1] * (x[1] - s[1]);
+                let w = 1.0 / (1.0 + (r / p.cauchy).powi(2));
+                ne.add_line(w, n, n[0] * (s[0] - q[0]) + n[1] * (s[1] - q[1]));
+                n_used += 1;
+            }
+            if n_used < p.min_points {
+                return (t0, n_used);
+            }
+            let (tn, _, _) = ne.solve(t0, p.degeneracy_ratio);
+            if !tn.iter().all(|v| v.is_finite()) {
+                return (t0, 0);
+            }
+            let step = (tn[0] - t[0]).hypot(tn[1] - t[1]);
+            t = tn;
+            paired = n_used;
+            if step < 1e-3 {
+                break;
+            }
+        }
+    }
+    let last = p.gates[p.gates.len() - 1];
+    let on = |t: [f64; 2]| {
+        points
+            .iter()
+            .filter(|(q, _)| surfaces.nearest([q[0] + t[0], q[1] + t[1]], last).is_some())
+            .count()
+    };
+    if on(t) < on(t0) {
+        return (t0, 0);
+    }
+    (t, paired)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -174,5 +253,66 @@ mod tests {
             refine(&pts, &lines, [0.05, 0.0], &params()),
             ([0.05, 0.0], 2)
         );
+    }
+
+    fn surface_params() -> SurfaceParams {
+        SurfaceParams {
+            gates: [0.3, 0.16, 0.085, 0.045],
+            iterations: 3,
+            cauchy: 0.03,
+            min_points: 20,
+            degeneracy_ratio: 0.02,
+            min_normal_cos: 30f64.to_radians().cos(),
+        }
+    }
+
+    /// A room's corner with a box before it and a chair-like slant, seen from `pos`.
+    fn clutter(pos: [f64; 2]) -> Vec<crate::scan::BeamPoint> {
+        use crate::surfaces::tests::along;
+        let mut pts = along([3.0, -2.0], [3.0, 2.0], pos, 0.01);
+        pts.extend(along([3.0, 2.0], [-1.0, 2.0], pos, 0.01));
+        pts.extend(along([1.5, -1.0], [2.0, -0.6], pos, 0.01));
+        pts.extend(along([1.0, 0.5], [1.0, 1.0], pos, 0.01));
+        pts
+    }
+
+    fn surfaces_of(pts: &[crate::scan::BeamPoint], spacing: f64) -> Surfaces {
+        let mut s = Surfaces::default();
+        let fit = crate::surfaces::FitParams {
+            radius: 0.25,
+            straightness: 0.2,
+            spacing,
+        };
+        s.build_fitted(pts, 0.0, &fit);
+        s
+    }
+
+    #[test]
+    fn the_surfaces_pin_a_translation_the_features_missed() {
+        let reference = surfaces_of(&clutter([0.0, 0.0]), 0.05);
+        let truth = [0.12, -0.07];
+        let now = surfaces_of(&clutter(truth), 0.0);
+        // The feature solution 7 cm off, as one wrong pair leaves it.
+        let t0 = [0.05, -0.05];
+        let (t, paired) = refine_on_surfaces(&now, &reference, t0, &surface_params());
+        assert!(paired > 100, "{paired} points paired");
+        let err = (t[0] - truth[0]).hypot(t[1] - truth[1]);
+        assert!(err < 0.01, "refined {t:?} against {truth:?}");
+    }
+
+    #[test]
+    fn a_corridor_axis_keeps_the_start() {
+        use crate::surfaces::tests::along;
+        let corridor = |pos| {
+            let mut p = along([-3.0, 1.0], [3.0, 1.0], pos, 0.01);
+            p.extend(along([3.0, -1.0], [-3.0, -1.0], pos, 0.01));
+            p
+        };
+        let reference = surfaces_of(&corridor([0.0, 0.0]), 0.05);
+        let now = surfaces_of(&corridor([0.3, 0.04]), 0.0);
+        let (t, _) = refine_on_surfaces(&now, &reference, [0.25, 0.0], &surface_params());
+        // The truth is 0.3 along it: the walls say nothing there, the start stays.
+        assert!((t[0] - 0.25).abs() < 1e-3, "along: {}", t[0]);
+        assert!((t[1] - 0.04).abs() < 0.01, "across: {}", t[1]);
     }
 }

@@ -13,6 +13,7 @@
 use super::Turn;
 use crate::modop::wrap_pi;
 use crate::scan::BeamPoint;
+use crate::surfaces::{rot, Surfaces};
 
 /// Gates of the alignment's iterations, metres: wide enough to catch a start a few degrees
 /// off, narrow at the end so that only points of the same surface pull.
@@ -31,27 +32,19 @@ const STRIDE: usize = 2;
 /// Fewer points matched within the last gate than this share of those aligned: no turn.
 const MIN_INLIER_SHARE: f64 = 0.3;
 
-/// Side of the cells the previous frame's points are sorted into, metres.
-const CELL_M: f64 = 0.25;
-
 /// The previous frame's points in map orientation, relative to its vehicle position.
 #[derive(Debug, Clone, Default)]
 pub struct PointTurn {
-    /// Sorted by cell (`cell_key`), for the nearest-neighbour search: the point and the
-    /// normal of the surface through it.
-    prev: Vec<(i64, [f64; 2], [f64; 2])>,
+    /// The previous frame's points and their surfaces.
+    prev: Surfaces,
     prev_psi: f64,
     valid: bool,
-    /// Scratch: the pairs of one iteration, and the frame's points in map orientation.
+    /// Scratch: the pairs of one iteration.
     pairs: Vec<Pair>,
-    scan: Vec<[f64; 2]>,
 }
 
 /// This frame's point (body frame), the previous frame's nearest one, its surface's normal.
 type Pair = ([f64; 2], [f64; 2], [f64; 2]);
-
-/// Neighbours in the scan farther apart than this span no surface, metres.
-const SURFACE_GAP_M: f64 = 0.15;
 
 /// One alignment's result: heading, points within the last gate, their mean squared distance.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -61,54 +54,10 @@ struct Fit {
     mse: f64,
 }
 
-/// The cell of a point: its column and row in one key (ordered by column, then row, for rows
-/// within 2^19 cells, 131 km, of the vehicle).
-fn cell_key(col: i64, row: i64) -> i64 {
-    col * (1 << 20) + row
-}
-
-fn cell_of(p: [f64; 2]) -> (i64, i64) {
-    (
-        (p[0] / CELL_M).floor() as i64,
-        (p[1] / CELL_M).floor() as i64,
-    )
-}
-
-fn rot(psi: f64, p: [f64; 2]) -> [f64; 2] {
-    let (s, c) = psi.sin_cos();
-    [c * p[0] - s * p[1], s * p[0] + c * p[1]]
-}
-
 impl PointTurn {
     /// Keep this frame's points (body frame, level) at its final heading `psi`.
     pub fn remember(&mut self, points: &[BeamPoint], psi: f64) {
-        self.prev.clear();
-        self.scan.clear();
-        self.scan.extend(points.iter().map(|b| rot(psi, b.p)));
-        let map = &self.scan;
-        for (i, &q) in map.iter().enumerate() {
-            // The surface's direction from the neighbours in the scan that lie on it.
-            let near = |j: usize| {
-                map.get(j)
-                    .filter(|r| (r[0] - q[0]).hypot(r[1] - q[1]) < SURFACE_GAP_M)
-                    .copied()
-            };
-            let (a, b) = match (i.checked_sub(1).and_then(near), near(i + 1)) {
-                (Some(a), Some(b)) => (a, b),
-                (Some(a), None) => (a, q),
-                (None, Some(b)) => (q, b),
-                (None, None) => continue,
-            };
-            let len = (b[0] - a[0]).hypot(b[1] - a[1]);
-            if len <= 0.0 {
-                continue;
-            }
-            let n = [-(b[1] - a[1]) / len, (b[0] - a[0]) / len];
-            let (col, row) = cell_of(q);
-            self.prev.push((cell_key(col, row), q, n));
-        }
-        // Unstable: a stable sort allocates its scratch every frame.
-        self.prev.sort_unstable_by_key(|e| e.0);
+        self.prev.build(points, psi);
         self.prev_psi = psi;
         self.valid = !self.prev.is_empty();
     }
@@ -197,7 +146,7 @@ impl PointTurn {
         let mut sq = 0.0;
         for b in points.iter().step_by(STRIDE) {
             let x = rot(psi, b.p);
-            if let Some((d2, q, n)) = self.nearest([x[0] + t[0], x[1] + t[1]], gate) {
+            if let Some((d2, q, n)) = self.prev.nearest([x[0] + t[0], x[1] + t[1]], gate) {
                 self.pairs.push((b.p, q, n));
                 sq += d2;
             }
@@ -207,31 +156,6 @@ impl PointTurn {
             inliers: self.pairs.len(),
             mse: sq / self.pairs.len().max(1) as f64,
         }
-    }
-}
-
-impl PointTurn {
-    /// The previous frame's point nearest to `x` within `gate`, and its squared distance.
-    fn nearest(&self, x: [f64; 2], gate: f64) -> Option<(f64, [f64; 2], [f64; 2])> {
-        let (col, row) = cell_of(x);
-        let reach = (gate / CELL_M).ceil() as i64;
-        let mut best: Option<(f64, [f64; 2], [f64; 2])> = None;
-        for c in col - reach..=col + reach {
-            // The cells of one column are contiguous in the sorted order.
-            let lo = self
-                .prev
-                .partition_point(|e| e.0 < cell_key(c, row - reach));
-            let hi = self
-                .prev
-                .partition_point(|e| e.0 <= cell_key(c, row + reach));
-            for &(_, q, n) in &self.prev[lo..hi] {
-                let d2 = (q[0] - x[0]).powi(2) + (q[1] - x[1]).powi(2);
-                if d2 < gate * gate && best.is_none_or(|b| d2 < b.0) {
-                    best = Some((d2, q, n));
-                }
-            }
-        }
-        best
     }
 }
 

@@ -3,10 +3,12 @@
 
 use super::{Attitude, Localizer};
 use crate::association::Gates;
+use crate::config::Config;
 use crate::config::TranslationMode;
 use crate::modop::wrap_pi;
 use crate::odometry::{self, Solution};
-use crate::refine::{refine, RefineParams};
+use crate::refine::{refine, refine_on_surfaces, RefineParams, SurfaceParams};
+use crate::surfaces::FitParams;
 
 impl Localizer {
     /// Steps 5-7: the position against the reference frame; returns the point and line matches
@@ -30,6 +32,14 @@ impl Localizer {
         };
         let t_sol = if self.cfg.dense_refine {
             self.refine_dense(t_sol, psi)
+        } else {
+            t_sol
+        };
+        // A frame of a cluttered room may share a line and two corners with its reference; one
+        // wrong pair then moves it by a decimetre, where every point of the scan does not.
+        let few = sol.points_used + sol.lines_used < self.cfg.surface_refine_below_matches;
+        let t_sol = if self.cfg.surface_refine && few {
+            self.refine_surfaces(t_sol, psi)
         } else {
             t_sol
         };
@@ -60,6 +70,28 @@ impl Localizer {
             degeneracy_ratio: self.cfg.degeneracy_ratio,
         };
         refine(&self.cur_dense, &self.reference.lines, t_sol, &p).0
+    }
+
+    /// The translation refined with every point against the reference scan's surfaces (beyond
+    /// the paper, `surface_refine`).
+    fn refine_surfaces(&mut self, t_sol: [f64; 2], psi: f64) -> [f64; 2] {
+        let c = &self.cfg;
+        // Every point of the frame, against the reference's thinned ones.
+        let fit = FitParams {
+            spacing: 0.0,
+            ..surface_fit(c)
+        };
+        self.cur_surfaces.build_fitted(&self.pts, psi, &fit);
+        let g = c.surface_gate_m;
+        let p = SurfaceParams {
+            gates: surface_gates(g, c.surface_gate_min_m),
+            iterations: 3,
+            cauchy: c.dense_cauchy_m,
+            min_points: 20,
+            degeneracy_ratio: c.degeneracy_ratio,
+            min_normal_cos: c.surface_normal_gate_deg.to_radians().cos(),
+        };
+        refine_on_surfaces(&self.cur_surfaces, &self.reference.surfaces, t_sol, &p).0
     }
 
     /// The predicted translation from the reference (the mean velocity over the frame).
@@ -145,6 +177,10 @@ impl Localizer {
             r.pos = self.pos;
             r.psi = psi;
             r.valid = true;
+            if self.cfg.surface_refine {
+                r.surfaces
+                    .build_fitted(&self.pts, psi, &surface_fit(&self.cfg));
+            }
         }
     }
 
@@ -239,5 +275,20 @@ impl Localizer {
             _ => self.cur_lines.len(),
         };
         points + lines
+    }
+}
+
+/// Four gates from `first` down to `last` (metres), each the same ratio narrower.
+fn surface_gates(first: f64, last: f64) -> [f64; 4] {
+    let r = (last.min(first) / first).powf(1.0 / 3.0);
+    [first, first * r, first * r * r, last.min(first)]
+}
+
+/// How the surface refinement fits the surfaces of a scan.
+fn surface_fit(c: &Config) -> FitParams {
+    FitParams {
+        radius: c.surface_normal_radius_m,
+        straightness: c.surface_straightness,
+        spacing: c.surface_spacing_m,
     }
 }
