@@ -1,0 +1,33 @@
+"""Issue 12's targets on the development log (a public office log beside the checkout, never
+shipped): the whole 2100 scans replayed laser only (no odometry, no gyro) into the reference
+navigator. Skipped where the log is absent."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from harness.commands.replay_log import replay_log
+from harness.fixtures import ORTHONAV, REPO
+
+DEV_LOG = REPO.parent / "shared" / "data" / "freiburg079-first2100.log.gz"
+
+pytestmark = [
+    pytest.mark.e2e,
+    pytest.mark.skipif(not ORTHONAV.exists(), reason="orthonav not built (make nav)"),
+    pytest.mark.skipif(not DEV_LOG.exists(), reason="the development log is not on this machine"),
+]
+
+
+def test_the_development_log_laser_only_holds_heading_and_position(tmp_path: Path) -> None:
+    out = tmp_path / "out"
+    rc = replay_log(DEV_LOG, None, out, None, None, max_ate=1.0, sensors="laser-only")
+    m = json.loads((out / "metrics.json").read_text())
+    assert m["answered"] == m["scans"] == 2100, m
+    assert m["gyro"].startswith("none"), m["gyro"]
+    # ATE RMSE at most 1.0 m and no pose more than 10 degrees off (orthonav at 04c2d78: 0.230 m,
+    # 9.15 degrees; before its surface refinement 1.36 m).
+    assert m["ate_rmse_m"] <= 1.0 and rc == 0, (m["ate_rmse_m"], rc)
+    assert m["heading_max_deg"] <= 10.0, m["heading_max_deg"]
