@@ -19,9 +19,17 @@ use std::time::{Duration, Instant};
 struct Pty {
     master: RawFd,
     slave_path: String,
+    /// The test's own descriptor of the slave, or -1 (`open_pty_watched`).
+    watch: RawFd,
 }
 
 fn open_pty() -> Pty {
+    open_pty_watched(false)
+}
+
+/// A pty; with `watch`, the test keeps a descriptor of the slave to see what the navigator has
+/// not read yet (`wait_consumed`), at the cost of never seeing the navigator hang up.
+fn open_pty_watched(watch: bool) -> Pty {
     let (mut m, mut s) = (0, 0);
     // SAFETY: openpty writes two descriptors; no name, termios or winsize buffers are passed.
     let rc = unsafe {
@@ -44,7 +52,12 @@ fn open_pty() -> Pty {
             .to_string_lossy()
             .into_owned();
         // The navigator opens the slave itself; keeping our slave fd would hide its hang-up.
-        libc::close(s);
+        let watch = if watch {
+            s
+        } else {
+            libc::close(s);
+            -1
+        };
         libc::fcntl(
             m,
             libc::F_SETFL,
@@ -53,7 +66,39 @@ fn open_pty() -> Pty {
         Pty {
             master: m,
             slave_path: name,
+            watch,
         }
+    }
+}
+
+/// Wait until the navigator has read everything written to `pty` (its slave's input queue is
+/// empty): a frame's attitude and height must be in before its scan, or two runs of the same
+/// inputs take them in different frames on a busy machine. Returns at once once the navigator
+/// has exited (the mission's end), which leaves the rest unread.
+fn wait_consumed(pty: &Pty, child: &mut std::process::Child) {
+    let deadline = Instant::now() + Duration::from_secs(10);
+    loop {
+        let mut pfd = libc::pollfd {
+            fd: pty.watch,
+            events: libc::POLLIN,
+            revents: 0,
+        };
+        let mut unread: libc::c_int = 0;
+        // SAFETY: a poll of one live descriptor, then FIONREAD into an int. n_tty's poll moves
+        // what the master wrote into the slave's queue first, so the count includes it.
+        unsafe {
+            libc::poll(&mut pfd, 1, 0);
+            libc::ioctl(pty.watch, libc::FIONREAD, &mut unread);
+        }
+        if unread == 0 || matches!(child.try_wait(), Ok(Some(_))) {
+            return;
+        }
+        assert!(
+            Instant::now() < deadline,
+            "the navigator left {unread} bytes unread on {}",
+            pty.slave_path
+        );
+        std::thread::sleep(Duration::from_micros(200));
     }
 }
 
@@ -414,7 +459,7 @@ struct Flown {
 
 /// A whole mission in lockstep.
 fn fly_once(tag: &str) -> Flown {
-    let (h, v, mav) = (open_pty(), open_pty(), open_pty());
+    let (h, v, mav) = (open_pty(), open_pty_watched(true), open_pty_watched(true));
     // Removed when it drops at the end of the run, whatever the outcome.
     let dir = tempfile::Builder::new()
         .prefix(&format!("orthonav-fly-{tag}-"))
@@ -482,6 +527,7 @@ fn fly_once(tag: &str) -> Flown {
             ..Default::default()
         })));
         write_all(mav.master, &to_px4);
+        wait_consumed(&mav, &mut child);
         let t_ms = 5000 + 25 * k as u32;
         if k % 4 == 0 {
             let msg = encode_data_message(
@@ -492,6 +538,7 @@ fn fly_once(tag: &str) -> Flown {
                 Encoding::Distance3,
             );
             write_all(v.master, &msg);
+            wait_consumed(&v, &mut child);
         }
         let msg = encode_data_message("MD0000108001000", "99", t_ms, &ranges, Encoding::Distance3);
         write_all(h.master, &msg);
@@ -538,7 +585,7 @@ fn fly_once(tag: &str) -> Flown {
     if let Some(mut e) = child.stderr.take() {
         let _ = e.read_to_string(&mut err);
     }
-    for fd in [h.master, v.master, mav.master] {
+    for fd in [h.master, v.master, mav.master, v.watch, mav.watch] {
         // SAFETY: closing descriptors this test opened.
         unsafe { libc::close(fd) };
     }
