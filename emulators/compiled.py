@@ -2,8 +2,9 @@
 
 `make` builds the library (`make kernels`, run by every target that flies). Each kernel computes
 what a numpy path beside its caller computes, bit for bit (tests compare them), at a fraction of
-the cost: ray casting (`harness/kernel.py`) and a revolution's error codes
-(`emulators/scip/scan.py`). Without the library the numpy paths are used; `HIL_KERNEL=numpy` asks
+the cost: ray casting (`harness/kernel.py`), a revolution's error codes
+(`emulators/scip/scan.py`) and the plant's steps with the autopilot's outer loop
+(`emulators/pixhawk/ahead.py`). Without the library the numpy paths are used; `HIL_KERNEL=numpy` asks
 for them, and `HIL_KERNEL=require` makes a missing library an error instead (`make test` sets it,
 so a broken build cannot pass unnoticed).
 """
@@ -16,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-ABI = 2
+ABI = 3
 LIBRARY = (Path(__file__).resolve().parent.parent / "kernels" / "target" / "release"
            / "libhil_kernels.so")
 _P = ctypes.c_void_p  # every array goes as its plain address (`ndarray.ctypes.data`)
@@ -44,6 +45,11 @@ def _load() -> ctypes.CDLL | None:
     lib.hil_cast_rays.argtypes = [_P, ctypes.c_size_t, _P, _P, ctypes.c_double, _P, _P, _P]
     lib.hil_scan_codes.restype = None
     lib.hil_scan_codes.argtypes = [_P, ctypes.c_size_t, _P, _P, _P, _P, _P]
+    lib.hil_py_hypot.restype = ctypes.c_double
+    lib.hil_py_hypot.argtypes = [ctypes.c_double, ctypes.c_double]
+    lib.hil_plant_run.restype = ctypes.c_size_t
+    lib.hil_plant_run.argtypes = [_P, _P, _P, ctypes.c_double, ctypes.c_double, ctypes.c_size_t,
+                                  _P]
     return lib
 
 
@@ -79,3 +85,48 @@ def scan_codes(model: ScanModel, range_m: np.ndarray, weak: np.ndarray,
     LIB.hil_scan_codes(ctypes.addressof(model), n, r.ctypes.data, w.ctypes.data, z.ctypes.data,
                        dist.ctypes.data, inten.ctypes.data)
     return dist, inten
+
+
+_D3 = ctypes.c_double * 3
+
+
+class PlantC(ctypes.Structure):
+    """What `hil_plant_run` holds fixed over its steps (kernels/src/plant.rs `PlantC`)."""
+
+    _fields_ = [(name, ctypes.c_double) for name in (
+        "dt", "t0", "tilt_tau_s", "tilt_max_rad", "thrust_tau_s", "vz_gain", "vz_int_gain",
+        "az_max", "yaw_tau_s", "yaw_rate_max", "drag_per_s", "thrust_frac")] + [
+        ("wind", _D3), ("ground_z", ctypes.c_double),
+        ("sp_pos", _D3), ("sp_vel", _D3), ("sp_acc", _D3)] + [
+        (name, ctypes.c_double) for name in (
+            "sp_yaw", "sp_yaw_rate", "xy_p", "xy_cruise", "xy_vel_max", "xy_vel_p_acc",
+            "xy_vel_i_acc", "amax", "z_p", "z_vel_max_up", "z_vel_max_dn", "delta")] + [
+        ("t_off", _D3), ("check_offboard", ctypes.c_uint8), ("last_sp", ctypes.c_double),
+        ("loss_t", ctypes.c_double), ("check_fresh", ctypes.c_uint8),
+        ("last_fused", ctypes.c_double)]
+
+
+class StateC(ctypes.Structure):
+    """The state `hil_plant_run` steps on (kernels/src/plant.rs `StateC`)."""
+
+    _fields_ = [("steps", ctypes.c_int64), ("t", ctypes.c_double), ("pos", _D3),
+                ("vel", _D3), ("acc", _D3)] + [
+        (name, ctypes.c_double) for name in ("roll", "pitch", "yaw")] + [
+        ("rates", _D3)] + [(name, ctypes.c_double) for name in (
+            "az_actual", "on_ground", "landed", "vz_int")] + [
+        ("vel_int", ctypes.c_double * 2), ("yaw_sp", ctypes.c_double),
+        ("has_yaw_sp", ctypes.c_double)]
+
+
+PLANT_ROW = 29  # figures per step (kernels/src/lib.rs PLANT_ROW)
+
+
+def plant_run(plant: PlantC, state: StateC, world: int | None, radius: float, height: float,
+              max_steps: int) -> np.ndarray:
+    """Up to `max_steps` steps (kernels/src/lib.rs `hil_plant_run`): one row of figures per
+    step taken, `state` moved to the last."""
+    assert LIB is not None, "check available() first"
+    rows = np.empty((max_steps, PLANT_ROW))
+    n = LIB.hil_plant_run(ctypes.addressof(plant), ctypes.addressof(state), world, radius,
+                          height, max_steps, rows.ctypes.data)
+    return rows[:n]

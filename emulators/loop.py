@@ -17,6 +17,7 @@ current simulated time. Lockstep suits navigators that time themselves from sens
 
 from __future__ import annotations
 
+import math
 import selectors
 import time
 from collections.abc import Callable, Iterable
@@ -130,7 +131,8 @@ class EventLoop:
         self.read_only_while_held = read_only_while_held and mode == "lockstep"
         # Called at the end of every iteration: deferred output goes out (`pty.OutputBatch`).
         self._flushes: list[Callable[[], None]] = []
-        self._batch: tuple[frozenset[int], Callable[[], bool], frozenset[int]] | None = None
+        self._batch: tuple[frozenset[int], Callable[[], bool], frozenset[int],
+                           Callable[[float | None], None] | None] | None = None
 
     def add(self, device: Device) -> None:
         self._devices.append(device)
@@ -141,7 +143,8 @@ class EventLoop:
         self._devices_changed += 1
 
     def batch_while_alone(self, devices: Device | Iterable[Device],
-                          unobserved: Callable[[], bool], steady: Iterable[Device] = ()) -> None:
+                          unobserved: Callable[[], bool], steady: Iterable[Device] = (),
+                          ahead: Callable[[float | None], None] | None = None) -> None:
         """Lockstep: run the events of `devices` (the plant's fixed steps, the autopilot's
         streams, the truth sampler) one instant after another in one iteration while only they
         are due and `unobserved()` says nothing outside the loop would act on the instants in
@@ -153,9 +156,15 @@ class EventLoop:
 
         `steady` devices are those whose next event time nothing the members do can change
         (they act on their own events and on bytes read, and a batch reads none): the batch asks
-        them once, not at every instant."""
+        them once, not at every instant.
+
+        `ahead(horizon)` is called as a batch starts, with the earliest event of a device
+        outside it (inf if none): nothing from outside acts on the members before then, so a
+        member may compute its events up to it in advance; `ahead(None)` as the batch ends,
+        whatever ended it, so that nothing computed in advance outlives it."""
         members = (devices,) if not isinstance(devices, Iterable) else tuple(devices)
-        self._batch = (frozenset(map(id, members)), unobserved, frozenset(map(id, steady)))
+        self._batch = (frozenset(map(id, members)), unobserved, frozenset(map(id, steady)),
+                       ahead)
 
     def add_flush(self, flush: Callable[[], None]) -> None:
         """`flush()` runs at the end of every iteration, before the loop next waits."""
@@ -289,7 +298,7 @@ class EventLoop:
                 # still.
 
     def _run_batch(self, members: frozenset[int], unobserved: Callable[[], bool],
-                   steady: frozenset[int]) -> None:
+                   steady: frozenset[int], ahead: Callable[[float | None], None] | None) -> None:
         # The steady devices' earliest event, asked once; the rest (in the loop's order) at
         # every instant. An instant the batch runs is before every steady event, so those
         # devices have nothing due in it and its dispatch can pass them by.
@@ -300,21 +309,29 @@ class EventLoop:
                 live.append(d)
             elif (u := d.next_event_time()) is not None and (t_steady is None or u < t_steady):
                 t_steady = u
-        while self._hold is None and unobserved() and self._devices_changed == version:
-            t_member, t_other = None, t_steady
-            for d in live:
-                u = d.next_event_time()
-                if u is None:
-                    continue
-                if id(d) in members:
-                    if t_member is None or u < t_member:
-                        t_member = u
-                elif t_other is None or u < t_other:
-                    t_other = u
-            if t_member is None or (t_other is not None and t_other <= t_member):
-                return  # nothing of ours is due, or someone else is: an iteration of its own
-            self.clock.now = max(self.clock.now, t_member)
-            self._dispatch(live)
+        planned = ahead is None
+        try:
+            while self._hold is None and unobserved() and self._devices_changed == version:
+                t_member, t_other = None, t_steady
+                for d in live:
+                    u = d.next_event_time()
+                    if u is None:
+                        continue
+                    if id(d) in members:
+                        if t_member is None or u < t_member:
+                            t_member = u
+                    elif t_other is None or u < t_other:
+                        t_other = u
+                if t_member is None or (t_other is not None and t_other <= t_member):
+                    return  # nothing of ours is due, or someone else is: an iteration of its own
+                if not planned:  # once, as the first instant runs: up to the first other event
+                    ahead(math.inf if t_other is None else t_other)  # type: ignore[misc]
+                    planned = True
+                self.clock.now = max(self.clock.now, t_member)
+                self._dispatch(live)
+        finally:
+            if ahead is not None:
+                ahead(None)
 
     def run(self, until: float | None = None, stop: Callable[[], bool] | None = None) -> None:
         """Run until simulated time reaches `until`, or `stop()` is true."""

@@ -49,6 +49,9 @@ class _Packed:
             int(Material.DARK), world.dark_max_range_m)
         self.address = ctypes.addressof(self.struct)
 
+    def __deepcopy__(self, memo: dict) -> _Packed:
+        return self  # read-only: a copied vehicle shares its world's packing
+
 
 _PACKED: dict[int, tuple[World, _Packed]] = {}
 
@@ -58,23 +61,37 @@ def available() -> bool:
     return compiled.available()
 
 
-def cast(world: World, o: np.ndarray, d: np.ndarray,
-         max_range_m: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(range, class, material) of rays from `o` along unit `d` (N, 3 each, float64, C order),
-    as `harness.raycast._cast` computes them."""
-    assert compiled.LIB is not None, "check available() first"
+def _packed(world: World) -> _Packed:
     got = _PACKED.get(id(world))
     if got is None or got[0] is not world:
         if len(_PACKED) > 64:
             _PACKED.clear()
         got = (world, _Packed(world, world.arrays))
         _PACKED[id(world)] = got
+    return got[1]
+
+
+def clearance_world(world: World, radius: float, height: float) -> tuple[_Packed, float, float] | None:
+    """`world` packed for the plant kernel's clearance test of a cylinder of `radius` and
+    `height` (emulators/pixhawk/vehicle.py `clearance_world`; the packing's `address` is what
+    the kernel reads, and holding it keeps the arrays alive), None without the kernels."""
+    if not compiled.available():
+        return None
+    return _packed(world), float(radius), float(height)
+
+
+def cast(world: World, o: np.ndarray, d: np.ndarray,
+         max_range_m: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(range, class, material) of rays from `o` along unit `d` (N, 3 each, float64, C order),
+    as `harness.raycast._cast` computes them."""
+    assert compiled.LIB is not None, "check available() first"
+    packed = _packed(world)
     n = len(o)
     rng = np.empty(n)
     klass = np.empty(n, dtype=np.int8)
     mat = np.empty(n, dtype=np.int8)
     if o.dtype != np.float64 or d.dtype != np.float64 or o.shape != (n, 3) or d.shape != (n, 3):
         raise ValueError("rays: origins and directions must be float64 arrays of shape (N, 3)")
-    compiled.LIB.hil_cast_rays(got[1].address, n, o.ctypes.data, d.ctypes.data, float(max_range_m),
+    compiled.LIB.hil_cast_rays(packed.address, n, o.ctypes.data, d.ctypes.data, float(max_range_m),
                        rng.ctypes.data, klass.ctypes.data, mat.ctypes.data)
     return rng, klass, mat

@@ -20,6 +20,7 @@ from emulators.pixhawk.stub import PixhawkStub
 from emulators.pixhawk.vehicle import AirframeParams, Vehicle
 from emulators.pty import OutputBatch, PtyPort
 from emulators.scip.device import ScipDevice
+from harness import kernel
 from harness.devices import DeviceGate, GapHolds, ScannerSpec, scan_ranges, scanner_pair
 from harness.faults import FaultSchedule, FaultTargets, ScannerTarget
 from harness.frames import vpe_to_map
@@ -111,6 +112,7 @@ class Rig:
         )
         self.vehicle.ground_z = sc.world.floor_m
         self.vehicle.on_crash = self._on_crash
+        self.vehicle.clearance_world = kernel.clearance_world(sc.world, a.collision_radius_m, a.collision_height_m)
         # Lost, corrupted or late MAVLink on the navigator's link, when faults switch it on.
         self.link_impairment = LinkImpairment(np.random.default_rng(_seed(seed, "link")))
         self.stub = PixhawkStub(
@@ -181,8 +183,8 @@ class Rig:
         # (see `_unobserved`); their bytes go out together before the next scan. The scanners
         # and the fault schedule are steady: they act on their own events and bytes read.
         self._mission_done_seen = False
-        self.loop.batch_while_alone((self.vehicle, self.stub, sampler), self._unobserved, steady=(self.lidar_h, self.lidar_v, self.faults))
-        self._record_world()
+        self.loop.batch_while_alone((self.vehicle, self.stub, sampler), self._unobserved, steady=(self.lidar_h, self.lidar_v, self.faults), ahead=self.stub.ahead.plan)
+        self.rec.floor_plan(0.0, sc.world.plan_boxes())
         self.emitter = pace(self.loop, self.paced_ports) if self._pace else None  # last: a thread
 
     # --- hooks ---------------------------------------------------------------------------------
@@ -284,21 +286,6 @@ class Rig:
             self.flight_start = now
         self.rec.pose(TRUTH, now, "world", xyz, rpy)
         self.rec.transform(now, "world", "base_link", xyz, rpy)
-
-    def _record_world(self) -> None:
-        colours = {0: (0.2, 0.2, 0.2, 0.9), 1: (0.5, 0.25, 0.6, 0.9), 2: (0.25, 0.65, 0.85, 0.35)}
-        boxes = []
-        for w in self.sc.world.walls:
-            (x0, y0), (x1, y1) = w.p0, w.p1
-            length = math.hypot(x1 - x0, y1 - y0)
-            zc, h = (w.bottom_m + w.top_m) / 2, w.top_m - w.bottom_m
-            boxes.append((((x0 + x1) / 2, (y0 + y1) / 2, zc), (length, 0.05, h),
-                          math.atan2(y1 - y0, x1 - x0), colours.get(int(w.material), colours[0])))
-        for b in self.sc.world.boxes:
-            boxes.append(((b.center[0], b.center[1], (b.bottom_m + b.top_m) / 2),
-                          (b.size[0], b.size[1], b.top_m - b.bottom_m), b.yaw_rad,
-                          (0.85, 0.64, 0.25, 0.8)))
-        self.rec.floor_plan(0.0, boxes)
 
     # --- what the run loop asks --------------------------------------------------------------------
 

@@ -39,6 +39,7 @@ from pymavlink.dialects.v20 import common as mavlink  # noqa: E402
 
 from emulators.loop import Device, EventLoop, LoopDevice  # noqa: E402
 from emulators.pixhawk import dispatch, flight, modes, streams  # noqa: E402
+from emulators.pixhawk.ahead import Ahead  # noqa: E402
 from emulators.pixhawk.control import PositionController, Setpoint  # noqa: E402
 from emulators.pixhawk.estimator import VisionEstimator  # noqa: E402
 from emulators.pixhawk.failures import FailureState  # noqa: E402
@@ -112,6 +113,8 @@ class PixhawkStub(LoopDevice):
         self.pos_lost_since: float | None = None
         self._next_heartbeat = start_time
         self.vehicle.pre_step = self._control_step
+        self.ahead = Ahead(self, self._control_step)  # `plan` for the loop's batches
+        self.vehicle.ahead = self.ahead
         self.closed = False
         # Fault hooks for the harness: a constant error in the roll and pitch the companion sees
         # (a miscalibrated IMU, radians), and a time until which OFFBOARD requests are refused.

@@ -26,6 +26,7 @@ import math
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Protocol
 
 import numpy as np
 
@@ -99,6 +100,13 @@ class VehicleState:
                             self.on_ground, self.landed, self.crashed)
 
 
+class Planned(Protocol):
+    """Steps computed ahead (emulators/pixhawk/ahead.py): `take()` applies the next one, outer
+    loop included, or says there is none."""
+
+    def take(self) -> bool: ...
+
+
 class Vehicle(LoopDevice):
     """The plant. Deterministic; driven by simulated time only."""
 
@@ -118,6 +126,11 @@ class Vehicle(LoopDevice):
         self.on_crash: Callable[[str, float], None] | None = None  # (what, sim time), once
         self.pre_step: Callable[[float], None] | None = None  # autopilot outer loop, each step
         self.on_step: Callable[[VehicleState], None] | None = None  # after each step (recorder)
+        self.ahead: Planned | None = None  # steps computed ahead, taken before stepping here
+        # The world `collision` tests against, packed for the compiled kernels (an object whose
+        # `address` the kernel reads, radius, height): planned steps are taken only when they
+        # end clear of it by a margin.
+        self.clearance_world: tuple[object, float, float] | None = None
         self.command = Command()
         self.wind = np.zeros(3)
         self.motors_failed: set[int] = set()
@@ -221,6 +234,8 @@ class Vehicle(LoopDevice):
 
     def advance(self, now: float) -> None:
         while self.next_event_time() <= now + 1e-9:
+            if self.ahead is not None and self.ahead.take():
+                continue
             if self.pre_step is not None:
                 self.pre_step(self.state.t)
             self.step()
@@ -230,6 +245,10 @@ class Vehicle(LoopDevice):
     def _thrust_fraction(self) -> float:
         if not self.command.thrust_on or self.state.crashed:
             return 0.0
+        return self.motor_fraction()
+
+    def motor_fraction(self) -> float:
+        """The share of the thrust the working motors give."""
         failed = self.motors_failed
         if not failed:
             return 1.0  # motors / motors

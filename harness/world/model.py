@@ -115,6 +115,23 @@ class World:
         pillars = tuple(replace(p, center=_rotate(p.center, c, s, tx, ty)) for p in self.pillars)
         return replace(self, walls=walls, boxes=boxes, pillars=pillars)
 
+    def plan_boxes(self) -> list[tuple[tuple, tuple, float, tuple]]:
+        """The walls and boxes as cubes to draw (the recording's floor plan): centre xyz, size
+        xyz, yaw and rgba each, walls 5 cm thick and coloured by material."""
+        colours = {0: (0.2, 0.2, 0.2, 0.9), 1: (0.5, 0.25, 0.6, 0.9), 2: (0.25, 0.65, 0.85, 0.35)}
+        boxes = []
+        for w in self.walls:
+            (x0, y0), (x1, y1) = w.p0, w.p1
+            length = math.hypot(x1 - x0, y1 - y0)
+            zc, h = (w.bottom_m + w.top_m) / 2, w.top_m - w.bottom_m
+            boxes.append((((x0 + x1) / 2, (y0 + y1) / 2, zc), (length, 0.05, h),
+                          math.atan2(y1 - y0, x1 - x0), colours.get(int(w.material), colours[0])))
+        for b in self.boxes:
+            boxes.append(((b.center[0], b.center[1], (b.bottom_m + b.top_m) / 2),
+                          (b.size[0], b.size[1], b.top_m - b.bottom_m), b.yaw_rad,
+                          (0.85, 0.64, 0.25, 0.8)))
+        return boxes
+
     def bounds(self) -> tuple[float, float, float, float]:
         """(xmin, ymin, xmax, ymax) of everything in plan."""
         pts = [np.asarray([w.p0, w.p1]) for w in self.walls]

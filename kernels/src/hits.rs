@@ -22,19 +22,19 @@ pub struct Beam {
 
 /// The world's columns as slices.
 pub struct Scene<'a> {
-    w: &'a WorldC,
-    wall: [&'a [f64]; 6],
-    wall_mat: &'a [i8],
-    box_center: &'a [f64],
-    box_half: &'a [f64],
-    box_cs: &'a [f64],
-    box_z: &'a [f64],
-    box_corners: &'a [f64],
-    box_mat: &'a [i8],
-    pil_center: &'a [f64],
-    pil_radius: &'a [f64],
-    pil_z: &'a [f64],
-    pil_mat: &'a [i8],
+    pub(crate) w: &'a WorldC,
+    pub(crate) wall: [&'a [f64]; 6],
+    pub(crate) wall_mat: &'a [i8],
+    pub(crate) box_center: &'a [f64],
+    pub(crate) box_half: &'a [f64],
+    pub(crate) box_cs: &'a [f64],
+    pub(crate) box_z: &'a [f64],
+    pub(crate) box_corners: &'a [f64],
+    pub(crate) box_mat: &'a [i8],
+    pub(crate) pil_center: &'a [f64],
+    pub(crate) pil_radius: &'a [f64],
+    pub(crate) pil_z: &'a [f64],
+    pub(crate) pil_mat: &'a [i8],
 }
 
 unsafe fn slice<'a, T>(p: *const T, n: usize) -> &'a [T] {

@@ -9,9 +9,15 @@
 //!
 //! `hil_scan_codes` is the rest of a revolution (emulators/scip/scan.py): noise, millimetres,
 //! error codes, intensities.
+//!
+//! `hil_plant_run` is the plant's 250 Hz step with the autopilot's outer loop before it
+//! (emulators/pixhawk/ahead.py), as many steps as it may take at once.
 
 mod broad;
+mod contact;
 mod hits;
+pub mod plant;
+pub mod pymath;
 mod scan;
 
 use hits::{Beam, Scene};
@@ -24,7 +30,7 @@ pub const NONE: i8 = 2;
 /// The version of this ABI; `harness/kernel.py` refuses a library that answers another.
 #[no_mangle]
 pub extern "C" fn hil_kernels_abi() -> u32 {
-    2
+    3
 }
 
 /// A world as column arrays (harness/world/model.py `WorldArrays`), borrowed from Python.
@@ -120,4 +126,70 @@ pub unsafe extern "C" fn hil_scan_codes(
     for i in 0..n {
         (dist[i], inten[i]) = scan::beam(m, r[i], w[i] != 0, z[i]);
     }
+}
+
+/// Figures per step `hil_plant_run` writes (emulators/pixhawk/ahead.py reads them by name).
+pub const PLANT_ROW: usize = 29;
+
+fn plant_row(s: &plant::StateC, c: &plant::Command, row: &mut [f64]) {
+    row[0] = s.t;
+    row[1..4].copy_from_slice(&s.pos);
+    row[4..7].copy_from_slice(&s.vel);
+    row[7..10].copy_from_slice(&s.acc);
+    row[10..13].copy_from_slice(&[s.roll, s.pitch, s.yaw]);
+    row[13..16].copy_from_slice(&s.rates);
+    row[16..20].copy_from_slice(&[s.az_actual, s.on_ground, s.landed, s.vz_int]);
+    row[20..23].copy_from_slice(&[s.vel_int[0], s.vel_int[1], s.yaw_sp]);
+    let az_mode = if c.az_mode { 1.0 } else { 0.0 };
+    row[23..29].copy_from_slice(&[c.accel[0], c.accel[1], c.vz, c.az, az_mode, c.yaw]);
+}
+
+/// Up to `max_steps` steps of the outer loop and the plant from `state`, while the vehicle is
+/// in the air, no failsafe is due before a step, and (with `world`) the step ends clear of
+/// everything by a margin; each step's figures into `out_rows` (`PLANT_ROW` each) and `state`
+/// moved to the last. Returns the number of steps taken.
+///
+/// # Safety
+/// `plant` and `state` must be valid, `world` valid or null, `out_rows` valid for
+/// `max_steps * PLANT_ROW` writes.
+#[no_mangle]
+pub unsafe extern "C" fn hil_plant_run(
+    plant: *const plant::PlantC,
+    state: *mut plant::StateC,
+    world: *const WorldC,
+    radius: f64,
+    height: f64,
+    max_steps: usize,
+    out_rows: *mut f64,
+) -> usize {
+    let p = &*plant;
+    let s = &mut *state;
+    let scene = if world.is_null() {
+        None
+    } else {
+        Some(Scene::borrow(&*world))
+    };
+    let rows = std::slice::from_raw_parts_mut(out_rows, max_steps * PLANT_ROW);
+    let mut n = 0;
+    while n < max_steps && s.landed == 0.0 && !plant::failsafe_due(p, s.t) {
+        let mut next = *s;
+        let cmd = plant::control(p, &mut next);
+        plant::step(p, &mut next, &cmd);
+        if let Some(sc) = &scene {
+            if !contact::clear(sc, next.pos, radius, height) {
+                break;
+            }
+        }
+        plant_row(&next, &cmd, &mut rows[n * PLANT_ROW..(n + 1) * PLANT_ROW]);
+        *s = next;
+        n += 1;
+    }
+    n
+}
+
+/// `math.hypot(x, y)` as the plant kernel computes it (`pymath::hypot`), for the tests that
+/// compare it with CPython's.
+#[no_mangle]
+pub extern "C" fn hil_py_hypot(x: f64, y: f64) -> f64 {
+    pymath::hypot(x, y)
 }
