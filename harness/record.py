@@ -19,6 +19,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
 from foxglove_schemas_protobuf.Color_pb2 import Color
 from foxglove_schemas_protobuf.CubePrimitive_pb2 import CubePrimitive
 from foxglove_schemas_protobuf.FrameTransform_pb2 import FrameTransform
@@ -50,6 +51,23 @@ def ns(t: float) -> int:
     return max(0, int(round(t * 1e9)))
 
 
+def _varint(n: int) -> bytes:
+    out = bytearray()
+    while n >= 0x80:
+        out.append(n & 0x7F | 0x80)
+        n >>= 7
+    out.append(n)
+    return bytes(out)
+
+
+def packed_doubles(field: int, values: np.ndarray) -> bytes:
+    """A packed repeated double field as protobuf writes it (nothing when empty)."""
+    if not len(values):
+        return b""
+    data = np.ascontiguousarray(values, dtype="<f8").tobytes()
+    return _varint(field << 3 | 2) + _varint(len(data)) + data
+
+
 def _quat(roll: float, pitch: float, yaw: float) -> Quaternion:
     cr, sr = math.cos(roll / 2), math.sin(roll / 2)
     cp, sp = math.cos(pitch / 2), math.sin(pitch / 2)
@@ -78,6 +96,8 @@ class Recorder:
         for name, data in (metadata or {}).items():
             self._w.add_metadata(name, data)
         self._pose_msg = PoseInFrame(pose=Pose(position=Vector3(), orientation=Quaternion()))
+        self._scan_msg = LaserScan()
+        self._scan_msg.pose.orientation.w = 1.0
         self._tf_msg = FrameTransform(translation=Vector3(), rotation=Quaternion())
 
     # --- channels ----------------------------------------------------------------------------
@@ -141,14 +161,16 @@ class Recorder:
         frame_id: str,
         start_angle: float,
         end_angle: float,
-        ranges: list[float],
+        ranges: Sequence[float] | np.ndarray,
     ) -> None:
-        # The ranges through the constructor: the same bytes as `extend`, in less time.
-        msg = LaserScan(frame_id=frame_id, start_angle=start_angle, end_angle=end_angle,
-                        ranges=ranges)
+        # Every field but the ranges serialized by protobuf, then the ranges (field 6) appended
+        # packed: the bytes of the whole message (protobuf writes fields in number order, and
+        # the intensities after them stay empty), without a repeated field of 1081 floats.
+        msg = self._scan_msg
+        msg.frame_id, msg.start_angle, msg.end_angle = frame_id, start_angle, end_angle
         msg.timestamp.FromNanoseconds(ns(t))
-        msg.pose.orientation.w = 1.0
-        self.proto(topic, t, msg)
+        data = msg.SerializeToString() + packed_doubles(6, np.asarray(ranges, dtype=float))
+        self._add(self._proto_channel(topic, msg), topic, t, data)
 
     def pose(self, topic: str, t: float, frame_id: str, xyz: Sequence[float],
              rpy: Sequence[float]) -> None:

@@ -250,7 +250,7 @@ class Rig:
         if got is not None:
             r, ang = got
             self.rec.laser_scan("/lidar_h/scan", now, "lidar_h", float(ang[0]), float(ang[-1]),
-                                np.where(np.isfinite(r), r, 0.0).tolist())
+                                np.where(np.isfinite(r), r, 0.0))
             if self._scan_count % MAP_SCAN_EVERY == 0:
                 ok = np.isfinite(r)[::MAP_BEAM_EVERY]
                 rr, aa = r[::MAP_BEAM_EVERY][ok], ang[::MAP_BEAM_EVERY][ok]
@@ -273,7 +273,7 @@ class Rig:
         if got is not None:
             r, ang = got
             self.rec.laser_scan("/lidar_v/scan", now, "lidar_v", float(ang[0]), float(ang[-1]),
-                                np.where(np.isfinite(r), r, 0.0).tolist())
+                                np.where(np.isfinite(r), r, 0.0))
 
     def _truth_at(self, t: float, p: list[float]) -> None:  # p: world x, y, z, roll, pitch, yaw
         self.truth_rows.append((t, *self.frame.pose_world_to_map(p[0], p[1], p[2], p[5])))

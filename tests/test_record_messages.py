@@ -1,9 +1,12 @@
 """The recorder fills one pose and one transform message anew for every sample (the truth
-sampler's rate): what it writes must be the bytes of a message built afresh."""
+sampler's rate), and appends a scan's ranges to the rest of its message packed: what it writes
+must be the bytes of a message built afresh."""
 
 from __future__ import annotations
 
+import numpy as np
 from foxglove_schemas_protobuf.FrameTransform_pb2 import FrameTransform
+from foxglove_schemas_protobuf.LaserScan_pb2 import LaserScan
 from foxglove_schemas_protobuf.Pose_pb2 import Pose
 from foxglove_schemas_protobuf.PoseInFrame_pb2 import PoseInFrame
 from foxglove_schemas_protobuf.Vector3_pb2 import Vector3
@@ -47,4 +50,25 @@ def test_reused_pose_and_transform_messages_are_the_bytes_of_fresh_ones(tmp_path
     for t, xyz, rpy in samples:
         want += [(TRUTH, _fresh_pose(t, xyz, rpy)), (ESTIMATE, _fresh_pose(t, xyz, rpy)),
                  ("/tf", _fresh_tf(t, xyz, rpy))]
+    assert got == want
+
+
+ranges = st.lists(st.one_of(st.floats(0, 60), st.sampled_from([0.0, -0.0, float("inf")])),
+                  max_size=40)
+
+
+@given(st.lists(st.tuples(st.floats(0, 1e3), angle, angle, ranges), min_size=1, max_size=4))
+def test_laser_scans_are_the_bytes_of_messages_built_whole(tmp_path_factory, scans):
+    path = tmp_path_factory.mktemp("rec") / "run.mcap"
+    with Recorder(path) as rec:
+        for t, a0, a1, r in scans:
+            rec.laser_scan("/lidar_h/scan", t, "lidar_h", a0, a1, np.array(r, dtype=float))
+    with open(path, "rb") as f:
+        got = [m.data for _, _, m in make_reader(f).iter_messages(log_time_order=False)]
+    want = []
+    for t, a0, a1, r in scans:
+        msg = LaserScan(frame_id="lidar_h", start_angle=a0, end_angle=a1, ranges=r)
+        msg.timestamp.FromNanoseconds(ns(t))
+        msg.pose.orientation.w = 1.0
+        want.append(msg.SerializeToString())
     assert got == want
