@@ -2,9 +2,9 @@
 
 `make` builds the library (`make kernels`, run by every target that flies). Each kernel computes
 what a numpy path beside its caller computes, bit for bit (tests compare them), at a fraction of
-the cost: ray casting (`harness/kernel.py`), a revolution's error codes
-(`emulators/scip/scan.py`) and the plant's steps with the autopilot's outer loop
-(`emulators/pixhawk/ahead.py`). Without the library the numpy paths are used; `HIL_KERNEL=numpy` asks
+the cost: ray casting (`harness/kernel.py`) and the beams' geometry (`harness/raycast.py`), a
+revolution's error codes (`emulators/scip/scan.py`) and the plant's steps with the autopilot's
+outer loop (`emulators/pixhawk/ahead.py`). Without the library the numpy paths are used; `HIL_KERNEL=numpy` asks
 for them, and `HIL_KERNEL=require` makes a missing library an error instead (`make test` sets it,
 so a broken build cannot pass unnoticed).
 """
@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-ABI = 3
+ABI = 4
 LIBRARY = (Path(__file__).resolve().parent.parent / "kernels" / "target" / "release"
            / "libhil_kernels.so")
 _P = ctypes.c_void_p  # every array goes as its plain address (`ndarray.ctypes.data`)
@@ -45,6 +45,9 @@ def _load() -> ctypes.CDLL | None:
     lib.hil_cast_rays.argtypes = [_P, ctypes.c_size_t, _P, _P, ctypes.c_double, _P, _P, _P]
     lib.hil_scan_codes.restype = None
     lib.hil_scan_codes.argtypes = [_P, ctypes.c_size_t, _P, _P, _P, _P, _P]
+    lib.hil_beam_geometry.restype = None
+    lib.hil_beam_geometry.argtypes = [_P, ctypes.c_size_t, _P, ctypes.c_size_t, _P,
+                                      ctypes.c_double, _P, _P]
     lib.hil_py_hypot.restype = ctypes.c_double
     lib.hil_py_hypot.argtypes = [ctypes.c_double, ctypes.c_double]
     lib.hil_plant_run.restype = ctypes.c_size_t
@@ -85,6 +88,24 @@ def scan_codes(model: ScanModel, range_m: np.ndarray, weak: np.ndarray,
     LIB.hil_scan_codes(ctypes.addressof(model), n, r.ctypes.data, w.ctypes.data, z.ctypes.data,
                        dist.ctypes.data, inten.ctypes.data)
     return dist, inten
+
+
+def beam_geometry(rows: np.ndarray, times: np.ndarray, beams: np.ndarray,
+                  mount_z: float) -> tuple[np.ndarray, np.ndarray]:
+    """World origins and directions (N, 3) of beams at `times` along `beams` (body frame, (N,
+    3)) from a scanner `mount_z` above the body origin, the pose interpolated from `rows` (the
+    vehicle's recent history, (K, 7), K >= 2): `ScannerView.rays`'s numpy path, bit for bit."""
+    assert LIB is not None, "check available() first"
+    h = np.ascontiguousarray(rows, dtype=np.float64)
+    t = np.ascontiguousarray(times, dtype=np.float64)
+    b = np.ascontiguousarray(beams, dtype=np.float64)
+    n = len(t)
+    if h.ndim != 2 or h.shape[1] != 7 or len(h) < 2 or b.shape != (n, 3):
+        raise ValueError("beam_geometry: rows (K >= 2, 7), times (N,) and beams (N, 3) expected")
+    origins, dirs = np.empty((n, 3)), np.empty((n, 3))
+    LIB.hil_beam_geometry(h.ctypes.data, len(h), t.ctypes.data, n, b.ctypes.data, mount_z,
+                          origins.ctypes.data, dirs.ctypes.data)
+    return origins, dirs
 
 
 _D3 = ctypes.c_double * 3

@@ -25,6 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from emulators import compiled
 from harness import kernel
 from harness.frames import Mount, rpy_matrices
 from harness.world.model import Material, World, WorldArrays
@@ -283,10 +284,14 @@ class ScannerView:
     """
 
     def __init__(self, world: World, mount: Mount, pose_at: PoseFn,
-                 max_range_m: float = np.inf) -> None:
+                 max_range_m: float = np.inf,
+                 pose_rows: Callable[[float], np.ndarray | None] | None = None) -> None:
         self.world = world
         self.mount = mount
         self.pose_at = pose_at
+        # The history `pose_at` interpolates (Vehicle.recent_rows): with it, and a scanner on
+        # the body's vertical axis, the compiled kernels compute the beams (`_compiled_rays`).
+        self.pose_rows = pose_rows if compiled.available() else None
         self.max_range_m = max_range_m
         self._rot = mount.rotation()
         self._pos = np.asarray(mount.position, dtype=float)
@@ -305,8 +310,6 @@ class ScannerView:
         times = np.asarray(times, dtype=float)
         if times.shape != angles.shape:  # one time for every beam, or a time per beam already
             times = np.broadcast_to(times, angles.shape)
-        pose = np.asarray(self.pose_at(times), dtype=float).reshape(-1, 6)
-        rb = rpy_matrices(pose[:, 3], pose[:, 4], pose[:, 5])
         cached = self._beams
         if (cached is not None and cached[2] is self._rot and cached[0].shape == angles.shape
                 and np.array_equal(cached[0], angles)):
@@ -315,6 +318,12 @@ class ScannerView:
             beam_s = np.stack([np.cos(angles), np.sin(angles), np.zeros_like(angles)], axis=1)
             beam_b = beam_s @ self._rot.T
             self._beams = (angles.copy(), beam_b, self._rot)
+        if self.pose_rows is not None and self._pos[0] == 0.0 and self._pos[1] == 0.0 and len(times):
+            rows = self.pose_rows(float(times.min()))
+            if rows is not None:
+                return compiled.beam_geometry(rows, times, beam_b, float(self._pos[2]))
+        pose = np.asarray(self.pose_at(times), dtype=float).reshape(-1, 6)
+        rb = rpy_matrices(pose[:, 3], pose[:, 4], pose[:, 5])
         dirs = np.einsum("nij,nj->ni", rb, beam_b)
         origins = pose[:, :3] + rb @ self._pos
         return origins, dirs

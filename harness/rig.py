@@ -135,9 +135,10 @@ class Rig:
         self.mavlink_path = self.stub.links[0].link.path
 
         # What the scanners see, through the impairments faults may switch on.
-        self.view_h = ImpairedView(ScannerView(sc.world, a.lidar_h, self.vehicle.pose_at),
+        v = self.vehicle
+        self.view_h = ImpairedView(ScannerView(sc.world, a.lidar_h, v.pose_at, pose_rows=v.recent_rows),
                                    np.random.default_rng(_seed(seed, "view_h")))
-        self.view_v = ImpairedView(ScannerView(sc.world, a.lidar_v, self.vehicle.pose_at),
+        self.view_v = ImpairedView(ScannerView(sc.world, a.lidar_v, v.pose_at, pose_rows=v.recent_rows),
                                    np.random.default_rng(_seed(seed, "view_v")))
         self.lidar_h, self.lidar_v = scanner_pair(
             self.loop, self.clock, link_dir,

@@ -198,26 +198,14 @@ class Vehicle(LoopDevice):
         """Poses (N, 6) interpolated linearly at `times` within the recent history (clamped at
         its ends). Yaw is interpolated unwrapped, so a crossing of +-pi does not sweep back."""
         times = np.atleast_1d(np.asarray(times, float))
-        hist = self._hist
-        if self._wraps == 0 and len(hist) > 1 and len(times):
-            # Only the steps around `times` matter to a linear interpolation (the two that
-            # bracket each time, or the ends it is clamped to), and with no jump of pi in the
-            # history unwrapping changes nothing: the same figures from a few rows.
-            t_lo = float(times.min())
-            rows = []
-            for row in reversed(hist):
-                rows.append(row)
-                if row[0] <= t_lo and len(rows) > 1:
-                    break
-            rows.reverse()
-            if len(rows) > 1:
-                h = np.array(rows)
-                out = np.empty((len(times), 6))
-                for k in range(5):
-                    out[:, k] = np.interp(times, h[:, 0], h[:, 1 + k])
-                out[:, 5] = (np.interp(times, h[:, 0], h[:, 6]) + np.pi) % (2 * np.pi) - np.pi
-                return out
-        h = np.array(hist)
+        h = self.recent_rows(float(times.min())) if len(times) else None
+        if h is not None:
+            out = np.empty((len(times), 6))
+            for k in range(5):
+                out[:, k] = np.interp(times, h[:, 0], h[:, 1 + k])
+            out[:, 5] = (np.interp(times, h[:, 0], h[:, 6]) + np.pi) % (2 * np.pi) - np.pi
+            return out
+        h = np.array(self._hist)
         if len(h) == 1:
             return np.repeat(h[:, 1:], len(times), axis=0)
         out = np.empty((len(times), 6))
@@ -226,6 +214,23 @@ class Vehicle(LoopDevice):
         yaw = np.unwrap(h[:, 6])
         out[:, 5] = (np.interp(times, h[:, 0], yaw) + np.pi) % (2 * np.pi) - np.pi
         return out
+
+    def recent_rows(self, t_lo: float) -> np.ndarray | None:
+        """The history rows (t, x, y, z, roll, pitch, yaw; at least two) from the last at or
+        before `t_lo` on, when interpolating them is `pose_at` for every time from `t_lo`:
+        only the steps around a time matter to a linear interpolation (the two that bracket it,
+        or the ends it is clamped to), and with no jump of pi in the history unwrapping changes
+        nothing. None when there is such a jump or a single row."""
+        hist = self._hist
+        if self._wraps != 0 or len(hist) < 2:
+            return None
+        rows = []
+        for row in reversed(hist):
+            rows.append(row)
+            if row[0] <= t_lo and len(rows) > 1:
+                break
+        rows.reverse()
+        return np.array(rows)
 
     # --- Device protocol ---------------------------------------------------------------------
 

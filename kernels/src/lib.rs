@@ -10,11 +10,15 @@
 //! `hil_scan_codes` is the rest of a revolution (emulators/scip/scan.py): noise, millimetres,
 //! error codes, intensities.
 //!
+//! `hil_beam_geometry` is a scan's beam origins and directions in the world
+//! (harness/raycast.py `ScannerView.rays`).
+//!
 //! `hil_plant_run` is the plant's 250 Hz step with the autopilot's outer loop before it
 //! (emulators/pixhawk/ahead.py), as many steps as it may take at once.
 
 mod broad;
 mod contact;
+mod geometry;
 mod hits;
 pub mod plant;
 pub mod pymath;
@@ -30,7 +34,7 @@ pub const NONE: i8 = 2;
 /// The version of this ABI; `harness/kernel.py` refuses a library that answers another.
 #[no_mangle]
 pub extern "C" fn hil_kernels_abi() -> u32 {
-    3
+    4
 }
 
 /// A world as column arrays (harness/world/model.py `WorldArrays`), borrowed from Python.
@@ -192,4 +196,38 @@ pub unsafe extern "C" fn hil_plant_run(
 #[no_mangle]
 pub extern "C" fn hil_py_hypot(x: f64, y: f64) -> f64 {
     pymath::hypot(x, y)
+}
+
+/// Origins and directions ((n, 3) each, row-major) of `n` beams at `times`, each along its
+/// body-frame direction in `beams` ((n, 3)), from a scanner at `mount_z` on the body's vertical
+/// axis, the pose interpolated from `rows` ((nrows, 7) of the vehicle's history, nrows >= 2).
+///
+/// # Safety
+/// `rows` must be valid for `nrows * 7` reads, `times` for `n`, `beams` and both outputs for
+/// `3 * n`.
+#[no_mangle]
+pub unsafe extern "C" fn hil_beam_geometry(
+    rows: *const f64,
+    nrows: usize,
+    times: *const f64,
+    n: usize,
+    beams: *const f64,
+    mount_z: f64,
+    out_origins: *mut f64,
+    out_dirs: *mut f64,
+) {
+    if n == 0 || nrows < 2 {
+        return;
+    }
+    let rows = std::slice::from_raw_parts(rows, nrows * 7);
+    let times = std::slice::from_raw_parts(times, n);
+    let beams = std::slice::from_raw_parts(beams, 3 * n);
+    let origins = std::slice::from_raw_parts_mut(out_origins, 3 * n);
+    let dirs = std::slice::from_raw_parts_mut(out_dirs, 3 * n);
+    for i in 0..n {
+        let b = [beams[3 * i], beams[3 * i + 1], beams[3 * i + 2]];
+        let (o, d) = geometry::beam(rows, times[i], b, mount_z);
+        origins[3 * i..3 * i + 3].copy_from_slice(&o);
+        dirs[3 * i..3 * i + 3].copy_from_slice(&d);
+    }
 }
