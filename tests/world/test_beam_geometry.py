@@ -86,7 +86,8 @@ def test_drawn_histories_give_the_numpy_beams(poses, yaw0, lo, span, vertical):
     for k, (x, y, z, roll, pitch, turn) in enumerate(poses):  # yaw in small turns, wrapped
         yaw = (yaw + turn + math.pi) % (2 * math.pi) - math.pi
         v._hist.append((k * v.p.dt, x, y, z, roll, pitch, yaw))
-    v._wraps = sum(not abs(b[6] - a[6]) < math.pi for a, b in zip(v._hist, list(v._hist)[1:]))
+    rows = list(v._hist)
+    v._wraps = sum(not abs(b[6] - a[6]) < math.pi for a, b in zip(rows, rows[1:], strict=False))
     mount, angles = (MOUNT_V, ANGLES_V) if vertical else (MOUNT_H, ANGLES_H)
     times = lo + np.linspace(0.0, span, len(angles))
     if v.recent_rows(float(times.min())) is None:
