@@ -44,9 +44,7 @@ from emulators.pixhawk.control import PositionController, Setpoint  # noqa: E402
 from emulators.pixhawk.estimator import VisionEstimator  # noqa: E402
 from emulators.pixhawk.failures import FailureState  # noqa: E402
 from emulators.pixhawk.frames import (  # noqa: E402
-    attitude_flu_to_frd,
     enu_to_ned,
-    rates_flu_to_frd,
     yaw_enu_to_ned,
 )
 from emulators.pixhawk.links import Link, LinkFilter, Tap, make_link  # noqa: E402
@@ -282,13 +280,18 @@ class PixhawkStub(LoopDevice):
     def estimated_yaw(self) -> float:
         return self.estimator.yaw_to_estimate(yaw_enu_to_ned(self.vehicle.state.yaw))
 
+    def _rates_frd(self) -> list[float]:
+        """`rates_flu_to_frd` of the body rates as plain floats (a negation is exact either
+        way): the attitude and IMU streams' at every message."""
+        p, q, r = self.vehicle.state.rates.tolist()
+        return [p, -q, -r]
+
     def reported_attitude(self, now: float) -> tuple[float, float, float, list[float]]:
         s = self.vehicle.state
-        roll, pitch, _ = attitude_flu_to_frd(s.roll, s.pitch, s.yaw)
-        roll, pitch = roll + self.attitude_bias[0], pitch + self.attitude_bias[1]
-        rates = rates_flu_to_frd(s.rates)
+        # attitude_flu_to_frd's roll and pitch (its yaw is the estimate's here).
+        roll, pitch = s.roll + self.attitude_bias[0], -s.pitch + self.attitude_bias[1]
         reported = self.failures.corrupt_attitude(roll, pitch, self.estimated_yaw(),
-                                                  [float(r) for r in rates])
+                                                  self._rates_frd())
         if not self.has_gyro:
             return (*reported[:3], [math.nan] * 3)
         return reported
@@ -296,8 +299,7 @@ class PixhawkStub(LoopDevice):
     def reported_imu(self, now: float) -> tuple[list[float], list[float]]:
         s = self.vehicle.state
         acc = streams.specific_force_frd(s.acc, s.roll, s.pitch, s.yaw)
-        acc_out, gyro = self.failures.corrupt_imu([float(a) for a in acc],
-                                                  [float(r) for r in rates_flu_to_frd(s.rates)])
+        acc_out, gyro = self.failures.corrupt_imu(acc.tolist(), self._rates_frd())
         return acc_out, (gyro if self.has_gyro else [math.nan] * 3)
 
     def landed_state(self) -> int:
