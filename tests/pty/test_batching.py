@@ -109,3 +109,23 @@ def test_several_devices_batch_together_and_stop_for_the_others():
     # One iteration per outsider's tick (plus the first): the steps and the stream between ran
     # in the batch after it.
     assert n_batched <= len([e for e in plain if e[0] == "scan"]) + 2 < n_plain
+
+
+def test_a_batch_hands_its_horizon_ahead_once_and_forgets_it_at_its_end():
+    """`ahead(horizon)` as a batch's first instant runs, with the first event outside it (the
+    tick), and `ahead(None)` when it ends; a batch that runs no instant plans nothing."""
+    log: list = []
+    calls: list = []
+    loop = EventLoop(mode="lockstep")
+    steps = _Steps(0.004, log)
+    loop.add(steps)
+    loop.add(Periodic(0.025, lambda t: log.append(("scan", t))))
+    open_batch = [True]
+    loop.batch_while_alone(steps, lambda: open_batch[0], ahead=calls.append)
+    loop.run_once()  # t=0: the tick; the batch runs the steps up to the next one
+    assert calls == [0.025, None]
+    assert [e for e in log if e[0] == "step"][-1][1] < 0.025
+    open_batch[0] = False  # someone would look: no instant in a batch, nothing planned
+    calls.clear()
+    loop.run_once()
+    assert calls == [None]
