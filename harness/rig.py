@@ -20,6 +20,7 @@ from emulators.pixhawk.stub import PixhawkStub
 from emulators.pixhawk.vehicle import AirframeParams, Vehicle
 from emulators.pty import OutputBatch, PtyPort
 from emulators.scip.device import ScipDevice
+from harness import kernel
 from harness.devices import DeviceGate, GapHolds, ScannerSpec, scan_ranges, scanner_pair
 from harness.faults import FaultSchedule, FaultTargets, ScannerTarget
 from harness.frames import vpe_to_map
@@ -111,6 +112,7 @@ class Rig:
         )
         self.vehicle.ground_z = sc.world.floor_m
         self.vehicle.on_crash = self._on_crash
+        self.vehicle.clearance_world = kernel.clearance_world(sc.world, a.collision_radius_m, a.collision_height_m)
         # Lost, corrupted or late MAVLink on the navigator's link, when faults switch it on.
         self.link_impairment = LinkImpairment(np.random.default_rng(_seed(seed, "link")))
         self.stub = PixhawkStub(
@@ -133,9 +135,10 @@ class Rig:
         self.mavlink_path = self.stub.links[0].link.path
 
         # What the scanners see, through the impairments faults may switch on.
-        self.view_h = ImpairedView(ScannerView(sc.world, a.lidar_h, self.vehicle.pose_at),
+        v = self.vehicle
+        self.view_h = ImpairedView(ScannerView(sc.world, a.lidar_h, v.pose_at, pose_rows=v.recent_rows),
                                    np.random.default_rng(_seed(seed, "view_h")))
-        self.view_v = ImpairedView(ScannerView(sc.world, a.lidar_v, self.vehicle.pose_at),
+        self.view_v = ImpairedView(ScannerView(sc.world, a.lidar_v, v.pose_at, pose_rows=v.recent_rows),
                                    np.random.default_rng(_seed(seed, "view_v")))
         self.lidar_h, self.lidar_v = scanner_pair(
             self.loop, self.clock, link_dir,
@@ -181,8 +184,8 @@ class Rig:
         # (see `_unobserved`); their bytes go out together before the next scan. The scanners
         # and the fault schedule are steady: they act on their own events and bytes read.
         self._mission_done_seen = False
-        self.loop.batch_while_alone((self.vehicle, self.stub, sampler), self._unobserved, steady=(self.lidar_h, self.lidar_v, self.faults))
-        self._record_world()
+        self.loop.batch_while_alone((self.vehicle, self.stub, sampler), self._unobserved, steady=(self.lidar_h, self.lidar_v, self.faults), ahead=self.stub.ahead.plan)
+        self.rec.floor_plan(0.0, sc.world.plan_boxes())
         self.emitter = pace(self.loop, self.paced_ports) if self._pace else None  # last: a thread
 
     # --- hooks ---------------------------------------------------------------------------------
@@ -248,7 +251,7 @@ class Rig:
         if got is not None:
             r, ang = got
             self.rec.laser_scan("/lidar_h/scan", now, "lidar_h", float(ang[0]), float(ang[-1]),
-                                np.where(np.isfinite(r), r, 0.0).tolist())
+                                np.where(np.isfinite(r), r, 0.0))
             if self._scan_count % MAP_SCAN_EVERY == 0:
                 ok = np.isfinite(r)[::MAP_BEAM_EVERY]
                 rr, aa = r[::MAP_BEAM_EVERY][ok], ang[::MAP_BEAM_EVERY][ok]
@@ -271,7 +274,7 @@ class Rig:
         if got is not None:
             r, ang = got
             self.rec.laser_scan("/lidar_v/scan", now, "lidar_v", float(ang[0]), float(ang[-1]),
-                                np.where(np.isfinite(r), r, 0.0).tolist())
+                                np.where(np.isfinite(r), r, 0.0))
 
     def _truth_at(self, t: float, p: list[float]) -> None:  # p: world x, y, z, roll, pitch, yaw
         self.truth_rows.append((t, *self.frame.pose_world_to_map(p[0], p[1], p[2], p[5])))
@@ -284,21 +287,6 @@ class Rig:
             self.flight_start = now
         self.rec.pose(TRUTH, now, "world", xyz, rpy)
         self.rec.transform(now, "world", "base_link", xyz, rpy)
-
-    def _record_world(self) -> None:
-        colours = {0: (0.2, 0.2, 0.2, 0.9), 1: (0.5, 0.25, 0.6, 0.9), 2: (0.25, 0.65, 0.85, 0.35)}
-        boxes = []
-        for w in self.sc.world.walls:
-            (x0, y0), (x1, y1) = w.p0, w.p1
-            length = math.hypot(x1 - x0, y1 - y0)
-            zc, h = (w.bottom_m + w.top_m) / 2, w.top_m - w.bottom_m
-            boxes.append((((x0 + x1) / 2, (y0 + y1) / 2, zc), (length, 0.05, h),
-                          math.atan2(y1 - y0, x1 - x0), colours.get(int(w.material), colours[0])))
-        for b in self.sc.world.boxes:
-            boxes.append(((b.center[0], b.center[1], (b.bottom_m + b.top_m) / 2),
-                          (b.size[0], b.size[1], b.top_m - b.bottom_m), b.yaw_rad,
-                          (0.85, 0.64, 0.25, 0.8)))
-        self.rec.floor_plan(0.0, boxes)
 
     # --- what the run loop asks --------------------------------------------------------------------
 

@@ -26,6 +26,7 @@ import math
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Protocol
 
 import numpy as np
 
@@ -99,6 +100,13 @@ class VehicleState:
                             self.on_ground, self.landed, self.crashed)
 
 
+class Planned(Protocol):
+    """Steps computed ahead (emulators/pixhawk/ahead.py): `take()` applies the next one, outer
+    loop included, or says there is none."""
+
+    def take(self) -> bool: ...
+
+
 class Vehicle(LoopDevice):
     """The plant. Deterministic; driven by simulated time only."""
 
@@ -118,6 +126,11 @@ class Vehicle(LoopDevice):
         self.on_crash: Callable[[str, float], None] | None = None  # (what, sim time), once
         self.pre_step: Callable[[float], None] | None = None  # autopilot outer loop, each step
         self.on_step: Callable[[VehicleState], None] | None = None  # after each step (recorder)
+        self.ahead: Planned | None = None  # steps computed ahead, taken before stepping here
+        # The world `collision` tests against, packed for the compiled kernels (an object whose
+        # `address` the kernel reads, radius, height): planned steps are taken only when they
+        # end clear of it by a margin.
+        self.clearance_world: tuple[object, float, float] | None = None
         self.command = Command()
         self.wind = np.zeros(3)
         self.motors_failed: set[int] = set()
@@ -185,26 +198,14 @@ class Vehicle(LoopDevice):
         """Poses (N, 6) interpolated linearly at `times` within the recent history (clamped at
         its ends). Yaw is interpolated unwrapped, so a crossing of +-pi does not sweep back."""
         times = np.atleast_1d(np.asarray(times, float))
-        hist = self._hist
-        if self._wraps == 0 and len(hist) > 1 and len(times):
-            # Only the steps around `times` matter to a linear interpolation (the two that
-            # bracket each time, or the ends it is clamped to), and with no jump of pi in the
-            # history unwrapping changes nothing: the same figures from a few rows.
-            t_lo = float(times.min())
-            rows = []
-            for row in reversed(hist):
-                rows.append(row)
-                if row[0] <= t_lo and len(rows) > 1:
-                    break
-            rows.reverse()
-            if len(rows) > 1:
-                h = np.array(rows)
-                out = np.empty((len(times), 6))
-                for k in range(5):
-                    out[:, k] = np.interp(times, h[:, 0], h[:, 1 + k])
-                out[:, 5] = (np.interp(times, h[:, 0], h[:, 6]) + np.pi) % (2 * np.pi) - np.pi
-                return out
-        h = np.array(hist)
+        h = self.recent_rows(float(times.min())) if len(times) else None
+        if h is not None:
+            out = np.empty((len(times), 6))
+            for k in range(5):
+                out[:, k] = np.interp(times, h[:, 0], h[:, 1 + k])
+            out[:, 5] = (np.interp(times, h[:, 0], h[:, 6]) + np.pi) % (2 * np.pi) - np.pi
+            return out
+        h = np.array(self._hist)
         if len(h) == 1:
             return np.repeat(h[:, 1:], len(times), axis=0)
         out = np.empty((len(times), 6))
@@ -214,6 +215,23 @@ class Vehicle(LoopDevice):
         out[:, 5] = (np.interp(times, h[:, 0], yaw) + np.pi) % (2 * np.pi) - np.pi
         return out
 
+    def recent_rows(self, t_lo: float) -> np.ndarray | None:
+        """The history rows (t, x, y, z, roll, pitch, yaw; at least two) from the last at or
+        before `t_lo` on, when interpolating them is `pose_at` for every time from `t_lo`:
+        only the steps around a time matter to a linear interpolation (the two that bracket it,
+        or the ends it is clamped to), and with no jump of pi in the history unwrapping changes
+        nothing. None when there is such a jump or a single row."""
+        hist = self._hist
+        if self._wraps != 0 or len(hist) < 2:
+            return None
+        rows = []
+        for row in reversed(hist):
+            rows.append(row)
+            if row[0] <= t_lo and len(rows) > 1:
+                break
+        rows.reverse()
+        return np.array(rows)
+
     # --- Device protocol ---------------------------------------------------------------------
 
     def next_event_time(self) -> float | None:
@@ -221,6 +239,8 @@ class Vehicle(LoopDevice):
 
     def advance(self, now: float) -> None:
         while self.next_event_time() <= now + 1e-9:
+            if self.ahead is not None and self.ahead.take():
+                continue
             if self.pre_step is not None:
                 self.pre_step(self.state.t)
             self.step()
@@ -230,6 +250,10 @@ class Vehicle(LoopDevice):
     def _thrust_fraction(self) -> float:
         if not self.command.thrust_on or self.state.crashed:
             return 0.0
+        return self.motor_fraction()
+
+    def motor_fraction(self) -> float:
+        """The share of the thrust the working motors give."""
         failed = self.motors_failed
         if not failed:
             return 1.0  # motors / motors
