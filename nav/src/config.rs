@@ -211,6 +211,10 @@ pub struct Config {
     pub surface_spacing_m: f64,
     /// A point pairs with a reference point only when their surfaces face within this, degrees.
     pub surface_normal_gate_deg: f64,
+    /// The refined translation is kept only when this share of the frame's points more lie on
+    /// the reference's surfaces than at the feature solution (a plain corridor's walls say
+    /// nothing along it: the points would move it by their noise).
+    pub surface_min_gain: f64,
     /// Replace the keyframe when fewer matches than this remain.
     pub keyframe_min_matches: usize,
     /// Replace the keyframe after moving this far from it, metres.
@@ -409,6 +413,7 @@ impl Default for Config {
             surface_straightness: 0.2,
             surface_spacing_m: 0.05,
             surface_normal_gate_deg: 30.0,
+            surface_min_gain: 0.02,
             keyframe_min_matches: 4,
             keyframe_max_distance_m: 0.5,
             keyframe_max_turn_deg: 15.0,
@@ -531,8 +536,9 @@ impl Config {
     }
 
     /// The keys that must not be negative, with their values.
-    fn non_negative_values(&self) -> [(&'static str, f64); 52] {
+    fn non_negative_values(&self) -> [(&'static str, f64); 53] {
         [
+            ("surface_min_gain", self.surface_min_gain),
             ("surface_normal_gate_deg", self.surface_normal_gate_deg),
             ("integrity_min_line_share", self.integrity_min_line_share),
             ("integrity_max_line_rms_m", self.integrity_max_line_rms_m),

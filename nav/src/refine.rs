@@ -114,14 +114,17 @@ pub struct SurfaceParams {
     /// A point pairs only with a reference point whose surface faces within this of its own
     /// (cosine of the angle between the normals).
     pub min_normal_cos: f64,
+    /// The refined translation is kept only when this share of the frame's points more lie on
+    /// the reference's surfaces (within the last gate) than at the start.
+    pub min_gain: f64,
 }
 
 /// The translation refined from `t0` with `points` (this frame's, map orientation, relative to
 /// its vehicle) against the surfaces of the reference's scan: each point against the surface
 /// through its nearest reference point, as `refine` does against the reference's lines but with
 /// every surface the reference saw, straight or not (a chair, a shelf, a desk's edge). The
-/// number of points paired in the last pass; `t0` when too few pair or when fewer points lie on
-/// the surfaces after the refinement than before it.
+/// number of points paired in the last pass; `t0` when too few pair or when the refinement does
+/// not put `min_gain` of the points more on the surfaces than the start.
 pub fn refine_on_surfaces(
     points: &Surfaces,
     surfaces: &Surfaces,
@@ -171,7 +174,11 @@ pub fn refine_on_surfaces(
             .filter(|(q, _)| surfaces.nearest([q[0] + t[0], q[1] + t[1]], last).is_some())
             .count()
     };
-    if on(t) < on(t0) {
+    // A refinement must put clearly more of the scan on the reference's surfaces than its
+    // start: in a plain corridor the feature solution is right, and the points would only move
+    // it along the axis by their noise.
+    let need = p.min_gain * points.len() as f64;
+    if (on(t) as f64) < on(t0) as f64 + need.max(1.0) {
         return (t0, 0);
     }
     (t, paired)
@@ -263,6 +270,7 @@ mod tests {
             min_points: 20,
             degeneracy_ratio: 0.02,
             min_normal_cos: 30f64.to_radians().cos(),
+            min_gain: 0.02,
         }
     }
 

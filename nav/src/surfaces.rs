@@ -102,7 +102,7 @@ impl Surfaces {
             if last.is_some_and(|l| dist(l, q) < fit.spacing) {
                 continue;
             }
-            let Some((n, m)) = window_normal(&self.sums, lo, hi, fit.straightness) else {
+            let Some((n, m)) = window_normal(&self.sums, (lo, i, hi), fit) else {
                 continue;
             };
             last = Some(q);
@@ -119,6 +119,11 @@ impl Surfaces {
     /// Every point kept and its surface's normal.
     pub fn iter(&self) -> impl Iterator<Item = ([f64; 2], [f64; 2])> + '_ {
         self.cells.iter().map(|&(_, q, n)| (q, n))
+    }
+
+    /// How many points are kept.
+    pub fn len(&self) -> usize {
+        self.cells.len()
     }
 
     pub fn is_empty(&self) -> bool {
@@ -188,17 +193,40 @@ fn prefix_sums(map: &[[f64; 2]], sums: &mut Vec<[f64; 5]>) {
     }
 }
 
-/// The normal of the line fitted to points `lo..=hi` (running sums `sums`); None for fewer
-/// than 4, or a bent or scattered set (variance across over `straightness` of that along).
-/// Within `radius` of a corner the window holds both walls and its normal bends (by 13
-/// degrees 0.18 m from a right angle, 3 cm noise): straight enough to pass, it pairs as one.
-/// With the normal, the fit's mean (a point on its line).
+/// The normal of the straightest of the window `lo..=hi` around point `i` and its two halves
+/// that reach `radius` from the point, with a point on its line (the fit's mean). Near a corner
+/// the whole window holds both walls and its fit bends (13 degrees 0.18 m from a right angle
+/// with 3 cm of noise), yet passes a straightness test: the half on the point's own wall does
+/// not bend. A bent normal would read the wall's points as a constraint along the wall, one
+/// that pulls every alignment towards no motion along a corridor. None when no candidate has 4
+/// points, spans the radius, and is straight (variance across under `straightness` of that
+/// along).
 fn window_normal(
+    sums: &[[f64; 5]],
+    (lo, i, hi): (usize, usize, usize),
+    fit: &FitParams,
+) -> Option<([f64; 2], [f64; 2])> {
+    // A line `radius` long spreads by radius^2 / 12 along it (a half by a quarter of that).
+    let full = fit.radius * fit.radius / 12.0;
+    [(lo, hi, full), (lo, i, 0.25 * full), (i, hi, 0.25 * full)]
+        .into_iter()
+        .filter_map(|(a, b, min_along)| line_fit(sums, a, b, min_along))
+        // The least scattered across (per point: a straight line's is the noise, whatever its
+        // length), then straight enough for its length.
+        .min_by(|x, y| x.2[0].total_cmp(&y.2[0]))
+        .filter(|&(_, _, [_, bent])| bent <= fit.straightness)
+        .map(|(n, m, _)| (n, m))
+}
+
+/// The normal of the line fitted to points `lo..=hi` (running sums `sums`), the fit's mean, and
+/// its variance across per point and across over along; None for fewer than 4 points or a
+/// variance along under `min_along` (metres squared, per point).
+fn line_fit(
     sums: &[[f64; 5]],
     lo: usize,
     hi: usize,
-    straightness: f64,
-) -> Option<([f64; 2], [f64; 2])> {
+    min_along: f64,
+) -> Option<([f64; 2], [f64; 2], [f64; 2])> {
     if hi < lo + 3 {
         return None;
     }
@@ -212,11 +240,11 @@ fn window_normal(
     let theta = 0.5 * (2.0 * sxy).atan2(sxx - syy);
     let (s, c) = theta.sin_cos();
     let along = c * c * sxx + 2.0 * c * s * sxy + s * s * syy;
-    let across = (sxx + syy - along).max(0.0);
-    if across > straightness * along {
+    if along < min_along * k || along <= 0.0 {
         return None;
     }
-    Some(([-s, c], m))
+    let across = (sxx + syy - along).max(0.0);
+    Some(([-s, c], m, [across / k, across / along]))
 }
 
 #[cfg(test)]
@@ -255,7 +283,7 @@ pub(crate) mod tests {
     }
 
     #[test]
-    fn fitted_normals_follow_a_noisy_wall_and_leave_its_corner_out() {
+    fn fitted_normals_follow_each_noisy_wall_up_to_its_corner() {
         // A wall along x at y = 1 with 3 cm noise, turning a right-angle corner at x = 1.
         let mut pts = along([-1.0, 1.0], [1.0, 1.0], [0.0; 2], 0.03);
         pts.extend(along([1.0, 1.0], [1.0, -1.0], [0.0; 2], 0.03));
@@ -264,12 +292,15 @@ pub(crate) mod tests {
         let kept: Vec<_> = s.iter().collect();
         assert!(kept.len() > 40, "{} points kept", kept.len());
         for (q, n) in &kept {
-            let off_corner = (q[0] - 1.0).hypot(q[1] - 1.0);
-            assert!(off_corner > 0.05, "a bent fit kept at {q:?}");
-            // Along the first wall, a radius from the corner and from the scan's start.
-            let on_first = q[1] > 0.9 && q[0] > -0.75 && q[0] < 0.75;
-            if on_first {
-                assert!(n[1].abs() > 0.99, "normal {n:?} at {q:?}");
+            // Each wall's normal up to 5 cm from the corner (the corner's own points may take
+            // either wall's).
+            if q[0] < 0.95 {
+                assert!(n[1].abs() > 0.99, "normal {n:?} at {q:?} on the first wall");
+            } else if q[1] < 0.95 {
+                assert!(
+                    n[0].abs() > 0.99,
+                    "normal {n:?} at {q:?} on the second wall"
+                );
             }
         }
         // Thinned: nothing kept closer than the spacing to the point before it along the scan.

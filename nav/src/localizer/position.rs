@@ -90,6 +90,7 @@ impl Localizer {
             min_points: 20,
             degeneracy_ratio: c.degeneracy_ratio,
             min_normal_cos: c.surface_normal_gate_deg.to_radians().cos(),
+            min_gain: c.surface_min_gain,
         };
         refine_on_surfaces(&self.cur_surfaces, &self.reference.surfaces, t_sol, &p).0
     }
