@@ -27,7 +27,7 @@ def test_the_development_log_laser_only_holds_heading_and_position(tmp_path: Pat
     m = json.loads((out / "metrics.json").read_text())
     assert m["answered"] == m["scans"] == 2100, m
     assert m["gyro"].startswith("none"), m["gyro"]
-    # ATE RMSE at most 1.0 m and no pose more than 10 degrees off (orthonav at 04c2d78: 0.230 m,
-    # 9.15 degrees; before its surface refinement 1.36 m).
+    # ATE RMSE at most 1.0 m and no pose more than 10 degrees off (orthonav with its surface
+    # refinement: 0.333 m, 9.16 degrees; before it 1.36 m).
     assert m["ate_rmse_m"] <= 1.0 and rc == 0, (m["ate_rmse_m"], rc)
     assert m["heading_max_deg"] <= 10.0, m["heading_max_deg"]
