@@ -23,7 +23,7 @@ from emulators.scip.device import Revolutions, ScanHook, ScipDevice
 from emulators.scip.models import ScannerModel
 from emulators.scip.room import RangeSource
 from emulators.transports import attach, parse_link
-from harness.quiescence import NavigatorTree, Unobservable
+from harness.quiescence import DEAD, PROC, NavigatorTree, Unobservable
 
 # Wall seconds the lockstep start waits for a navigator to open the vertical scanner.
 VERTICAL_GRACE_S = 3.0
@@ -177,10 +177,21 @@ class GapHolds:
         if not self.ready():
             return False
         try:
-            return self.tree.settled(self.ports)
+            # A navigator that has exited waits for nothing: time stands still until the
+            # session sees the exit and ends the run at this instant.
+            return self.tree.settled(self.ports) and _alive(self.tree.pid)
         except Unobservable as e:
             self.off = str(e)
             return True
+
+
+def _alive(pid: int) -> bool:
+    """Whether process `pid` runs (neither ended nor a zombie waiting to be reaped)."""
+    try:
+        state = (PROC / str(pid) / "stat").read_text().rpartition(")")[2].split()[0]
+    except (OSError, IndexError):
+        return False
+    return state not in DEAD
 
 
 def scan_ranges(dev: ScipDevice) -> tuple[np.ndarray, np.ndarray] | None:

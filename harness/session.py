@@ -32,6 +32,11 @@ from harness.quiescence import NavigatorTree
 EXIT_GRACE_S = 5.0
 # Sim seconds an attached navigator's last messages get after landing and disarming.
 ATTACHED_SETTLE_S = 1.0
+# Lockstep, after the navigator has exited: iterations of one hold that take in its last bytes
+# and then its hang-up (seen at two looks), and the simulated seconds after which the run ends
+# anyway when no hold comes.
+HELD_LOOKS = 3
+EXIT_TAIL_S = 1.0
 # Consecutive lockstep stalls after which the navigator counts as not answering.
 MAX_CONSECUTIVE_STALLS = 3
 # Wall seconds a navigator gets to open its devices.
@@ -234,8 +239,7 @@ class Session:
             now = loop.clock.now
             code = nav.poll()
             if code is not None:
-                for _ in range(3):
-                    loop.run_once()  # take in whatever the navigator wrote last
+                self._last_words(loop)
                 return End.exited(code, done_at is not None or bench.mission_done())
             end = bench.ended(now)
             if end is not None:
@@ -261,6 +265,24 @@ class Session:
             if not quiet and loop.mode != "lockstep" and time.monotonic() - last_progress > 1.0:
                 last_progress = time.monotonic()
                 print(f"\r  t={now:6.1f}s  {bench.progress()}", end="", file=sys.stderr, flush=True)
+
+    @staticmethod
+    def _last_words(loop: EventLoop) -> None:
+        """The navigator has exited: take in what it wrote last. In lockstep the run ends at a
+        hold its bytes leave standing (the scan after its last answer, or the silence it left
+        unanswered), where its last bytes and its hang-up are taken in (`EventLoop`): an
+        instant its data set, however far the loop had got when the exit was seen. Without
+        such a hold (lockstep's holds off during a silence) it ends EXIT_TAIL_S later."""
+        if not loop.read_only_while_held:
+            for _ in range(3):
+                loop.run_once()
+            return
+        give_up = loop.clock.now + EXIT_TAIL_S
+        held, at = 0, loop.clock.now
+        while held < HELD_LOOKS and loop.clock.now < give_up:
+            loop.run_once()
+            held = held + 1 if loop.holding and loop.clock.now == at else int(loop.holding)
+            at = loop.clock.now
 
     def close(self, bench: Bench | None = None, interrupted: bool = False) -> int | None:
         """End the navigator's whole group, close the bench, remove the links; the navigator's
