@@ -13,17 +13,20 @@ is due. The loop relates simulated time to the wall in one of three modes:
 
 Readiness of ptys and sockets is polled with `selectors`; bytes that arrive are stamped with the
 current simulated time. Lockstep suits navigators that time themselves from sensor timestamps.
+With `read_only_while_held`, a connected client's hang-up is taken in only during a hold that its
+last bytes leave standing (emulators/hangups.py), as its bytes are only read during holds.
 """
 
 from __future__ import annotations
 
 import math
-import select
 import selectors
 import time
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from typing import Protocol
+
+from emulators.hangups import HangUps
 
 MODES = ("realtime", "accelerated", "lockstep")
 # While nothing is due, the loop still wakes this often (wall seconds) to poll pty hang-ups.
@@ -132,8 +135,8 @@ class EventLoop:
         self.read_only_while_held = read_only_while_held and mode == "lockstep"
         # Called at the end of every iteration: deferred output goes out (`pty.OutputBatch`).
         self._flushes: list[Callable[[], None]] = []
-        # Lockstep with reads only while held: descriptors seen hung up at the last look.
-        self._hung_up: set[int] = set()
+        # Lockstep with reads only while held: hang-ups too (emulators/hangups.py).
+        self._hangups = HangUps()
         self._batch: tuple[frozenset[int], Callable[[], bool], frozenset[int],
                            Callable[[float | None], None] | None] | None = None
 
@@ -211,12 +214,13 @@ class EventLoop:
         for fd in list(self._registered):
             if fd not in wanted:
                 self._sel.unregister(fd)
+                self._hangups.forget(fd)
                 del self._registered[fd]
-                self._hung_up.discard(fd)
         for fd, (ev, d) in wanted.items():
             old = self._registered.get(fd)
             if old is None:
                 self._sel.register(fd, ev)
+                self._hangups.watch(fd)
             elif old[0] != ev:
                 self._sel.modify(fd, ev)
             self._registered[fd] = (ev, d)
@@ -235,7 +239,7 @@ class EventLoop:
         listening = {id(d) for _ev, d in self._registered.values()}
         for d in self._devices:
             # With reads only while held, a connected device's hang-up waits for a hold
-            # (`_connections_while_held`); one without a client may see one arrive at any time.
+            # (emulators/hangups.py); one without a client may see one arrive at any time.
             if not (self.read_only_while_held and id(d) in listening):
                 d.poll_connection(now)
         due = self._next_due()
@@ -284,7 +288,8 @@ class EventLoop:
         if self._hold is not None and self._hold.released():
             self._hold = None
         if self._hold is not None and self.read_only_while_held:
-            self._connections_while_held(t_io)
+            if self._hangups.look(self._registered, self._devices, self._hold.released, t_io):
+                self._hold = None
         if self._hold is not None or due is None:
             return
         if self.mode != "lockstep":
@@ -296,34 +301,6 @@ class EventLoop:
         self._dispatch()
         if self._batch is not None and self.mode == "lockstep":
             self._run_batch(*self._batch)
-
-    def _connections_while_held(self, now: float) -> None:
-        """Lockstep with reads only while held: a client arriving or hanging up is taken in
-        here alone, at an instant the data set, as its bytes are. A hang-up must not be taken in
-        at a hold its client's last bytes release: a navigator that answers a scan and exits
-        would otherwise end its devices at that scan or at the next one, by how soon it exited.
-        So each registered descriptor is looked at (poll flushes input still in flight), all
-        that is readable is read, and only if the hold still stands is a hang-up taken in, and
-        only one seen at an earlier look too: whatever its client wrote before hanging up was
-        readable at that look, and has been read since."""
-        looks = _look(self._registered)
-        for fd, revents in looks.items():
-            entry = self._registered.get(fd)
-            if entry is not None and revents & select.POLLIN:
-                entry[1].on_ready(fd, selectors.EVENT_READ, now)
-        hung = {fd for fd, revents in looks.items() if revents & select.POLLHUP}
-        twice, self._hung_up = hung & self._hung_up, hung
-        assert self._hold is not None
-        if self._hold.released():
-            self._hold = None
-            return
-        if not twice:
-            return
-        gone = {id(self._registered[fd][1]) for fd in twice}
-        for d in [d for d in self._devices if id(d) in gone]:
-            d.poll_connection(now)
-        if self._hold.released():
-            self._hold = None
 
     def _dispatch(self, devices: Iterable[Device] | None = None) -> None:
         self.stats.events += 1
@@ -384,16 +361,6 @@ class EventLoop:
         """Re-anchor wall and simulated time (after a pause, or when starting to pace)."""
         self._wall0 = self._wall()
         self._sim0 = self.clock.now
-
-
-def _look(registered: dict[int, tuple[int, Device]]) -> dict[int, int]:
-    """Each descriptor's poll events now, in one call that reports every one of them."""
-    if not registered:
-        return {}
-    p = select.poll()
-    for fd in registered:
-        p.register(fd, select.POLLIN)
-    return dict(p.poll(0))
 
 
 def _sleep(timeout: float) -> list:

@@ -266,15 +266,9 @@ class PtyPort:
         except BlockingIOError:
             n = 0
         except OSError as e:
-            if e.errno == errno.EIO:
-                # The client has hung up and the loop has not taken that in yet (in lockstep,
-                # not before a hold): the bytes are sent, and lost as those it had not read.
-                # So what a port sends does not depend on how soon a client that exits closes.
-                n = len(data)
-            elif e.errno == errno.EAGAIN:
-                n = 0
-            else:
+            if e.errno not in (errno.EIO, errno.EAGAIN):
                 raise
+            n = 0
         self.tx_bytes += n
         if self.tap is not None and n:
             # One tap per run of writes at the same instant, up to what was written.

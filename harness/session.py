@@ -32,11 +32,12 @@ from harness.quiescence import NavigatorTree
 EXIT_GRACE_S = 5.0
 # Sim seconds an attached navigator's last messages get after landing and disarming.
 ATTACHED_SETTLE_S = 1.0
-# Lockstep, after the navigator has exited: iterations of one hold that take in its last bytes
-# and then its hang-up (seen at two looks), and the simulated seconds after which the run ends
-# anyway when no hold comes.
+# Lockstep, after the navigator has exited: iterations in one hold (the one it was set in, then
+# two that look at the navigator's devices: its last bytes, its hang-up seen twice); the simulated
+# seconds, and iterations, after which the run ends anyway when no hold comes.
 HELD_LOOKS = 3
 EXIT_TAIL_S = 1.0
+EXIT_TAIL_ITERATIONS = 5000
 # Consecutive lockstep stalls after which the navigator counts as not answering.
 MAX_CONSECUTIVE_STALLS = 3
 # Wall seconds a navigator gets to open its devices.
@@ -272,17 +273,22 @@ class Session:
         hold its bytes leave standing (the scan after its last answer, or the silence it left
         unanswered), where its last bytes and its hang-up are taken in (`EventLoop`): an
         instant its data set, however far the loop had got when the exit was seen. Without
-        such a hold (lockstep's holds off during a silence) it ends EXIT_TAIL_S later."""
+        such a hold (lockstep's holds off during a silence) it ends EXIT_TAIL_S later, or
+        after EXIT_TAIL_ITERATIONS if nothing is due."""
         if not loop.read_only_while_held:
             for _ in range(3):
                 loop.run_once()
             return
         give_up = loop.clock.now + EXIT_TAIL_S
-        held, at = 0, loop.clock.now
-        while held < HELD_LOOKS and loop.clock.now < give_up:
+        held, hold = 0, None
+        for _ in range(EXIT_TAIL_ITERATIONS):
+            if held >= HELD_LOOKS or loop.clock.now >= give_up:
+                return
             loop.run_once()
-            held = held + 1 if loop.holding and loop.clock.now == at else int(loop.holding)
-            at = loop.clock.now
+            # Iterations in a row that end in one and the same hold (a new one is counted).
+            now_in = (loop.stats.holds, loop.clock.now) if loop.holding else None
+            held = 0 if now_in is None else held + 1 if now_in == hold else 1
+            hold = now_in
 
     def close(self, bench: Bench | None = None, interrupted: bool = False) -> int | None:
         """End the navigator's whole group, close the bench, remove the links; the navigator's
