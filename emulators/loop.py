@@ -236,11 +236,12 @@ class EventLoop:
     def _iterate(self) -> None:
         self.stats.iterations += 1
         now = self.clock.now
-        listening = {id(d) for _ev, d in self._registered.values()}
+        deferred = self.read_only_while_held
+        listening = {id(d) for _ev, d in self._registered.values()} if deferred else ()
         for d in self._devices:
             # With reads only while held, a connected device's hang-up waits for a hold
             # (emulators/hangups.py); one without a client may see one arrive at any time.
-            if not (self.read_only_while_held and id(d) in listening):
+            if id(d) not in listening:
                 d.poll_connection(now)
         due = self._next_due()
         self._sync_selector()

@@ -271,7 +271,7 @@ class Session:
     def _last_words(loop: EventLoop) -> None:
         """The navigator has exited: take in what it wrote last. In lockstep the run ends at a
         hold its bytes leave standing (the scan after its last answer, or the silence it left
-        unanswered), where its last bytes and its hang-up are taken in (`EventLoop`): an
+        unanswered), where its last bytes and its hang-up are taken in (emulators/hangups.py): an
         instant its data set, however far the loop had got when the exit was seen. Without
         such a hold (lockstep's holds off during a silence) it ends EXIT_TAIL_S later, or
         after EXIT_TAIL_ITERATIONS if nothing is due."""

@@ -48,7 +48,8 @@ def test_a_navigator_that_exits_after_its_answer_ends_the_run_at_the_next_scan(t
     runs = []
     with Load():
         for i in range(RUNS):
-            res = run_scenario(find_scenario(SCENARIO), RunOptions(out=tmp_path / f"run{i}", quiet=True))
+            res = run_scenario(find_scenario(SCENARIO),
+                               RunOptions(out=tmp_path / f"run{i}", quiet=True))
             assert res.end_reason == "navigator exited with status 1", res.summary()
             sim_s = json.loads(res.files["metrics"].read_text())["metrics"]["sim_time_s"]
             runs.append((res, sim_s, _messages(res.files["mcap"])))
