@@ -13,6 +13,8 @@ is due. The loop relates simulated time to the wall in one of three modes:
 
 Readiness of ptys and sockets is polled with `selectors`; bytes that arrive are stamped with the
 current simulated time. Lockstep suits navigators that time themselves from sensor timestamps.
+With `read_only_while_held`, a connected client's hang-up is taken in only during a hold that its
+last bytes leave standing (emulators/hangups.py), as its bytes are only read during holds.
 """
 
 from __future__ import annotations
@@ -23,6 +25,8 @@ import time
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from typing import Protocol
+
+from emulators.hangups import HangUps
 
 MODES = ("realtime", "accelerated", "lockstep")
 # While nothing is due, the loop still wakes this often (wall seconds) to poll pty hang-ups.
@@ -131,6 +135,8 @@ class EventLoop:
         self.read_only_while_held = read_only_while_held and mode == "lockstep"
         # Called at the end of every iteration: deferred output goes out (`pty.OutputBatch`).
         self._flushes: list[Callable[[], None]] = []
+        # Lockstep with reads only while held: hang-ups too (emulators/hangups.py).
+        self._hangups = HangUps()
         self._batch: tuple[frozenset[int], Callable[[], bool], frozenset[int],
                            Callable[[float | None], None] | None] | None = None
 
@@ -208,11 +214,13 @@ class EventLoop:
         for fd in list(self._registered):
             if fd not in wanted:
                 self._sel.unregister(fd)
+                self._hangups.forget(fd)
                 del self._registered[fd]
         for fd, (ev, d) in wanted.items():
             old = self._registered.get(fd)
             if old is None:
                 self._sel.register(fd, ev)
+                self._hangups.watch(fd)
             elif old[0] != ev:
                 self._sel.modify(fd, ev)
             self._registered[fd] = (ev, d)
@@ -228,8 +236,13 @@ class EventLoop:
     def _iterate(self) -> None:
         self.stats.iterations += 1
         now = self.clock.now
+        deferred = self.read_only_while_held
+        listening = {id(d) for _ev, d in self._registered.values()} if deferred else ()
         for d in self._devices:
-            d.poll_connection(now)
+            # With reads only while held, a connected device's hang-up waits for a hold
+            # (emulators/hangups.py); one without a client may see one arrive at any time.
+            if id(d) not in listening:
+                d.poll_connection(now)
         due = self._next_due()
         self._sync_selector()
 
@@ -275,6 +288,9 @@ class EventLoop:
 
         if self._hold is not None and self._hold.released():
             self._hold = None
+        if self._hold is not None and self.read_only_while_held:
+            if self._hangups.look(self._registered, self._devices, self._hold.released, t_io):
+                self._hold = None
         if self._hold is not None or due is None:
             return
         if self.mode != "lockstep":

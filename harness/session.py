@@ -32,6 +32,12 @@ from harness.quiescence import NavigatorTree
 EXIT_GRACE_S = 5.0
 # Sim seconds an attached navigator's last messages get after landing and disarming.
 ATTACHED_SETTLE_S = 1.0
+# Lockstep, after the navigator has exited: iterations in one hold (the one it was set in, then
+# two that look at the navigator's devices: its last bytes, its hang-up seen twice); the simulated
+# seconds, and iterations, after which the run ends anyway when no hold comes.
+HELD_LOOKS = 3
+EXIT_TAIL_S = 1.0
+EXIT_TAIL_ITERATIONS = 5000
 # Consecutive lockstep stalls after which the navigator counts as not answering.
 MAX_CONSECUTIVE_STALLS = 3
 # Wall seconds a navigator gets to open its devices.
@@ -234,8 +240,7 @@ class Session:
             now = loop.clock.now
             code = nav.poll()
             if code is not None:
-                for _ in range(3):
-                    loop.run_once()  # take in whatever the navigator wrote last
+                self._last_words(loop)
                 return End.exited(code, done_at is not None or bench.mission_done())
             end = bench.ended(now)
             if end is not None:
@@ -261,6 +266,29 @@ class Session:
             if not quiet and loop.mode != "lockstep" and time.monotonic() - last_progress > 1.0:
                 last_progress = time.monotonic()
                 print(f"\r  t={now:6.1f}s  {bench.progress()}", end="", file=sys.stderr, flush=True)
+
+    @staticmethod
+    def _last_words(loop: EventLoop) -> None:
+        """The navigator has exited: take in what it wrote last. In lockstep the run ends at a
+        hold its bytes leave standing (the scan after its last answer, or the silence it left
+        unanswered), where its last bytes and its hang-up are taken in (emulators/hangups.py): an
+        instant its data set, however far the loop had got when the exit was seen. Without
+        such a hold (lockstep's holds off during a silence) it ends EXIT_TAIL_S later, or
+        after EXIT_TAIL_ITERATIONS if nothing is due."""
+        if not loop.read_only_while_held:
+            for _ in range(3):
+                loop.run_once()
+            return
+        give_up = loop.clock.now + EXIT_TAIL_S
+        held, hold = 0, None
+        for _ in range(EXIT_TAIL_ITERATIONS):
+            if held >= HELD_LOOKS or loop.clock.now >= give_up:
+                return
+            loop.run_once()
+            # Iterations in a row that end in one and the same hold (a new one is counted).
+            now_in = (loop.stats.holds, loop.clock.now) if loop.holding else None
+            held = 0 if now_in is None else held + 1 if now_in == hold else 1
+            hold = now_in
 
     def close(self, bench: Bench | None = None, interrupted: bool = False) -> int | None:
         """End the navigator's whole group, close the bench, remove the links; the navigator's
