@@ -1,9 +1,9 @@
 //! orthonav: the method of the paper as a library free of I/O, one module per step.
 //! The binary (`main.rs` and `app/`) wraps it with the serial devices and the command line.
 //!
-//! Dependencies point one way, in the order of the method: scan -> surfaces -> line_fit -> segmentation ->
-//! lines -> heading -> association -> odometry -> refine -> localizer -> integrity ->
-//! control/reference -> flight.
+//! Dependencies point one way, in the order of the method: scan -> surfaces -> line_fit ->
+//! segmentation -> lines -> heading -> association -> odometry -> refine -> localizer ->
+//! integrity -> control/reference -> flight.
 
 pub mod association; // point and line association
 pub mod autopilot_input; // the autopilot's MAVLink messages, bytes in, status out
@@ -20,7 +20,7 @@ pub mod mission; // mission file
 pub mod modop; // the paper's `%` operator (equation 2)
 pub mod odometry; // weighted least-squares position tracking, keyframes
 pub mod reference; // waypoints to position, velocity, acceleration
-pub mod refine; // every point against the reference's lines (step 7 refined)
+pub mod refine; // every point against the reference's lines or surfaces (step 7 refined)
 pub mod scan; // SCIP geometry, raw scans to points
 pub mod scip; // SCIP 2.0 codec and stream parser (pure, no I/O)
 pub mod segmentation; // break at jumps, split, merge
