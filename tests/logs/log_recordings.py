@@ -13,10 +13,14 @@ from mcap.writer import Writer as McapWriter
 from rosbags.rosbag1 import Writer as BagWriter
 from rosbags.typesys import Stores, get_typestore
 
+from harness.fixtures import REPO
 from harness.frames import MOUNT_H
 from harness.raycast import ScannerView
 from harness.world.model import Box, Wall, World
 
+# The development log: a public office log in the shared data beside the checkout, never
+# shipped; the tests that replay it skip where it is absent.
+DEV_LOG = REPO.parent / "shared" / "data" / "freiburg079-first2100.log.gz"
 T0 = 1_700_000_000.0  # recordings carry epoch times
 RATE_HZ = 10.0
 DURATION_S = 10.0

@@ -8,11 +8,10 @@ import json
 from pathlib import Path
 
 import pytest
+from log_recordings import DEV_LOG
 
 from harness.commands.replay_log import replay_log
-from harness.fixtures import ORTHONAV, REPO
-
-DEV_LOG = REPO.parent / "shared" / "data" / "freiburg079-first2100.log.gz"
+from harness.fixtures import ORTHONAV
 
 pytestmark = [
     pytest.mark.e2e,

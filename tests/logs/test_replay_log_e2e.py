@@ -9,10 +9,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from log_recordings import SimLog, simulate_sick, write_carmen, write_flaser
+from log_recordings import DEV_LOG, SimLog, simulate_sick, write_carmen, write_flaser
 
 from harness.commands.replay_log import replay_log
-from harness.fixtures import ORTHONAV, REPO
+from harness.fixtures import ORTHONAV
 
 pytestmark = [
     pytest.mark.e2e,
@@ -155,9 +155,6 @@ def test_laser_only_withholds_the_gyro(recordings: dict[str, Path], tmp_path: Pa
     rates, present = _gyro_messages(out)
     assert rates and all(math.isnan(r) for r in rates)
     assert present and not any(p & 1 for p in present)  # MAV_SYS_STATUS_SENSOR_3D_GYRO
-
-
-DEV_LOG = REPO.parent / "shared" / "data" / "freiburg079-first2100.log.gz"
 
 
 @pytest.mark.skipif(not DEV_LOG.exists(), reason="the development log is not on this machine")

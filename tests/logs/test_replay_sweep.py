@@ -10,22 +10,19 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
-from log_recordings import SimLog, simulate_sick, write_carmen, write_flaser
+from log_recordings import DEV_LOG, SimLog, simulate_sick, write_carmen, write_flaser
 
 from emulators.loop import SimClock
 from emulators.scip import codec
 from emulators.scip.device import ScipDevice
 from harness.commands.replay_log import replay_log
 from harness.errors import EXIT_USAGE
-from harness.fixtures import REPO
 from harness.logreplay.motion import LogMotion
 from harness.logreplay.options import ReplayOptions
 from harness.logreplay.run import load
 from harness.logreplay.scanner import LogSource, ScanSchedule, scanner_model
 from harness.logs import LaserLog, Scan
 from harness.logs.ros import scan_sweep
-
-DEV_LOG = REPO.parent / "shared" / "data" / "freiburg079-first2100.log.gz"
 
 
 def _flaser(tmp_path: Path) -> Path:
