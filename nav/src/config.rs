@@ -164,6 +164,19 @@ pub struct Config {
     /// A line pair supports a turn when the line lands within this of the other's offset after
     /// the predicted translation, metres.
     pub turn_offset_gate_m: f64,
+    /// Without a gyro, align every point of the frame with the reference's surfaces, the
+    /// rotation free, and move the heading by `keyframe_turn_weight` of that alignment's turn
+    /// (`nav/src/align.rs`; beyond the paper; needs `surface_refine`'s surfaces).
+    pub keyframe_turn: bool,
+    /// The least standard deviation an alignment's turn is taken to have, degrees: its own
+    /// figure counts every point as independent, and neighbouring points' errors are not.
+    pub keyframe_turn_sigma_deg: f64,
+    /// An alignment that turns the frame more than this is no correction of step 4, degrees.
+    pub keyframe_turn_max_deg: f64,
+    /// The alignment's translation is kept only where it puts at least this share more of the
+    /// frame's points on the reference's surfaces than the feature solution (0: no fewer);
+    /// elsewhere the feature solution stays, moved with the heading.
+    pub keyframe_turn_min_gain: f64,
 
     // --- steps 5-6: association ---
     /// Mutual nearest point features must lie within this gate, metres.
@@ -395,6 +408,10 @@ impl Default for Config {
             turn_points_sigma_deg: 2.0,
             turn_max_deg: 45.0,
             turn_offset_gate_m: 0.5,
+            keyframe_turn: true,
+            keyframe_turn_sigma_deg: 0.2,
+            keyframe_turn_max_deg: 10.0,
+            keyframe_turn_min_gain: 0.0,
             point_gate_m: 0.3,
             line_angle_gate_deg: 6.0,
             line_offset_gate_m: 0.3,
@@ -504,8 +521,9 @@ impl Config {
     }
 
     /// The keys that must be positive, with their values.
-    fn positive_values(&self) -> [(&'static str, f64); 26] {
+    fn positive_values(&self) -> [(&'static str, f64); 27] {
         [
+            ("keyframe_turn_sigma_deg", self.keyframe_turn_sigma_deg),
             ("surface_spacing_m", self.surface_spacing_m),
             ("surface_gate_min_m", self.surface_gate_min_m),
             ("surface_straightness", self.surface_straightness),
@@ -536,8 +554,10 @@ impl Config {
     }
 
     /// The keys that must not be negative, with their values.
-    fn non_negative_values(&self) -> [(&'static str, f64); 53] {
+    fn non_negative_values(&self) -> [(&'static str, f64); 55] {
         [
+            ("keyframe_turn_max_deg", self.keyframe_turn_max_deg),
+            ("keyframe_turn_min_gain", self.keyframe_turn_min_gain),
             ("surface_min_gain", self.surface_min_gain),
             ("surface_normal_gate_deg", self.surface_normal_gate_deg),
             ("integrity_min_line_share", self.integrity_min_line_share),

@@ -125,6 +125,18 @@ impl HeadingTracker {
         self.weighting = weighting;
     }
 
+    /// Turn the heading by `d` radians, the belief with it: a correction from outside step 4
+    /// (`localizer/keyframe_turn.rs`) that the next frame predicts from.
+    pub fn turn_by(&mut self, d: f64) {
+        self.psi = crate::modop::wrap_pi(self.psi + d);
+    }
+
+    /// How well the heading is known after the last frame, radians: the error belief's
+    /// spread (`update_with_belief`; meaningless after the other updates).
+    pub fn belief_sigma(&self) -> f64 {
+        self.belief.spread()
+    }
+
     pub fn psi(&self) -> f64 {
         self.psi
     }

@@ -2,9 +2,10 @@
 //! The binary (`main.rs` and `app/`) wraps it with the serial devices and the command line.
 //!
 //! Dependencies point one way, in the order of the method: scan -> surfaces -> line_fit ->
-//! segmentation -> lines -> heading -> association -> odometry -> refine -> localizer ->
+//! segmentation -> lines -> heading -> association -> odometry -> refine -> align -> localizer ->
 //! integrity -> control/reference -> flight.
 
+pub mod align; // the frame's rotation against the reference's surfaces (step 4 refined)
 pub mod association; // point and line association
 pub mod autopilot_input; // the autopilot's MAVLink messages, bytes in, status out
 pub mod config; // every tuning constant, paper defaults, TOML override

@@ -13,6 +13,7 @@
 //! association runs against a keyframe (`keyframes`, off = the paper's frame to frame).
 
 mod coast;
+mod keyframe_turn;
 mod position;
 mod rotation;
 mod velocity;
@@ -79,6 +80,8 @@ struct Reference {
     lines: Vec<MapLine>,
     /// Its scan's points and their surfaces (`surface_refine` only).
     surfaces: Surfaces,
+    /// Variance of its heading, radians squared (`keyframe_turn` only).
+    heading_var: f64,
 }
 
 pub struct Localizer {
@@ -117,6 +120,8 @@ pub struct Localizer {
     /// Heading rate over the last frame with lines, rad/s (counter-clockwise): the prediction
     /// and de-skew rate without a gyro.
     heading_rate: f64,
+    /// Variance of this frame's heading, radians squared (`keyframe_turn` only).
+    heading_var: f64,
     z: f64,
     vz: f64,
     height_ok: bool,
@@ -180,6 +185,7 @@ impl Localizer {
             vel: [0.0; 2],
             last_t: None,
             heading_rate: 0.0,
+            heading_var: 0.0,
             z: 0.0,
             vz: 0.0,
             height_ok: false,
@@ -209,7 +215,15 @@ impl Localizer {
             self.est = est;
             return est;
         }
-        let psi = hu.psi;
+        self.features_to_map(hu.psi);
+        // Steps 5-7.
+        let matched = self.track_position(att, hu.psi, dt);
+        let refined = self.cfg.surface_refine
+            && matched.0 + matched.1 < self.cfg.surface_refine_below_matches;
+        let psi = self.turn_on_reference(att, hu.psi, refined);
+        if psi != hu.psi {
+            self.features_to_map(psi);
+        }
         self.turn
             .remember(&self.lines, psi, self.cfg.heading_min_line_m);
         // Only where the next frame may need the points' turn: without a gyro (sorting a
@@ -220,9 +234,6 @@ impl Localizer {
             // Points older than the previous frame are no previous frame to turn from.
             self.point_turn.forget();
         }
-        self.features_to_map(psi);
-        // Steps 5-7.
-        let matched = self.track_position(att, psi, dt);
         self.update_reference(matched, psi);
         self.publish(est, psi, matched)
     }

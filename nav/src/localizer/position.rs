@@ -77,11 +77,8 @@ impl Localizer {
     fn refine_surfaces(&mut self, t_sol: [f64; 2], psi: f64) -> [f64; 2] {
         let c = &self.cfg;
         // Every point of the frame, against the reference's thinned ones.
-        let fit = FitParams {
-            spacing: 0.0,
-            ..surface_fit(c)
-        };
-        self.cur_surfaces.build_fitted(&self.pts, psi, &fit);
+        self.cur_surfaces
+            .build_fitted(&self.pts, psi, &every_point_fit(c));
         let g = c.surface_gate_m;
         let p = SurfaceParams {
             gates: surface_gates(g, c.surface_gate_min_m),
@@ -177,6 +174,7 @@ impl Localizer {
             std::mem::swap(&mut r.lines, &mut self.cur_lines);
             r.pos = self.pos;
             r.psi = psi;
+            r.heading_var = self.heading_var;
             r.valid = true;
             if self.cfg.surface_refine {
                 r.surfaces
@@ -280,9 +278,17 @@ impl Localizer {
 }
 
 /// Four gates from `first` down to `last` (metres), each the same ratio narrower.
-fn surface_gates(first: f64, last: f64) -> [f64; 4] {
+pub(super) fn surface_gates(first: f64, last: f64) -> [f64; 4] {
     let r = (last.min(first) / first).powf(1.0 / 3.0);
     [first, first * r, first * r * r, last.min(first)]
+}
+
+/// As `surface_fit`, every point kept: a frame's own points, aligned against a reference's.
+pub(super) fn every_point_fit(c: &Config) -> FitParams {
+    FitParams {
+        spacing: 0.0,
+        ..surface_fit(c)
+    }
 }
 
 /// How the surface refinement fits the surfaces of a scan.
