@@ -230,6 +230,10 @@ pub struct Config {
     pub surface_min_gain: f64,
     /// Replace the keyframe when fewer matches than this remain.
     pub keyframe_min_matches: usize,
+    /// Without a gyro, a frame whose keyframe alignment (`keyframe_turn`) paired at least this
+    /// share of its points keeps the keyframe until it has moved or turned too far from it
+    /// (above 1: the feature criteria always apply).
+    pub keyframe_aligned_share: f64,
     /// Replace the keyframe after moving this far from it, metres.
     pub keyframe_max_distance_m: f64,
     /// Replace the keyframe after turning this far from it, degrees.
@@ -432,6 +436,7 @@ impl Default for Config {
             surface_normal_gate_deg: 30.0,
             surface_min_gain: 0.02,
             keyframe_min_matches: 4,
+            keyframe_aligned_share: 0.5,
             keyframe_max_distance_m: 0.5,
             keyframe_max_turn_deg: 15.0,
             point_weight: 1.0,
@@ -554,8 +559,9 @@ impl Config {
     }
 
     /// The keys that must not be negative, with their values.
-    fn non_negative_values(&self) -> [(&'static str, f64); 55] {
+    fn non_negative_values(&self) -> [(&'static str, f64); 56] {
         [
+            ("keyframe_aligned_share", self.keyframe_aligned_share),
             ("keyframe_turn_max_deg", self.keyframe_turn_max_deg),
             ("keyframe_turn_min_gain", self.keyframe_turn_min_gain),
             ("surface_min_gain", self.surface_min_gain),

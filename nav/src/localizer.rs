@@ -122,6 +122,9 @@ pub struct Localizer {
     heading_rate: f64,
     /// Variance of this frame's heading, radians squared (`keyframe_turn` only).
     heading_var: f64,
+    /// Share of this frame's points the alignment with the reference paired (`keyframe_turn`;
+    /// 0 where it did not run).
+    aligned_share: f64,
     z: f64,
     vz: f64,
     height_ok: bool,
@@ -186,6 +189,7 @@ impl Localizer {
             last_t: None,
             heading_rate: 0.0,
             heading_var: 0.0,
+            aligned_share: 0.0,
             z: 0.0,
             vz: 0.0,
             height_ok: false,

@@ -27,9 +27,9 @@ def test_the_development_log_laser_only_holds_heading_and_position(tmp_path: Pat
     assert m["answered"] == m["scans"] == 2100, m
     assert m["gyro"].startswith("none"), m["gyro"]
     # ATE RMSE at most 1.0 m and no pose more than 10 degrees off (orthonav with its surface
-    # refinement and keyframe alignment: 0.116 m, 4.95 degrees; with neither 1.36 m, 9.2 deg).
+    # refinement and keyframe alignment: 0.101 m, 5.04 degrees; with neither 1.36 m, 9.2 deg).
     assert m["ate_rmse_m"] <= 1.0 and rc == 0, (m["ate_rmse_m"], rc)
     assert m["heading_max_deg"] <= 10.0, m["heading_max_deg"]
     # The relative error over 1 m, near the best peer's (small_gicp on the same replay: 0.0333 m,
-    # 0.655 deg; orthonav 0.0342 m, 0.647 deg, and 0.060 m, 1.11 deg before the alignment).
+    # 0.655 deg; orthonav 0.0330 m, 0.630 deg, and 0.060 m, 1.11 deg before the alignment).
     assert m["rpe_1m_m"] <= 0.04 and m["rpe_1m_deg"] <= 0.75, (m["rpe_1m_m"], m["rpe_1m_deg"])

@@ -10,6 +10,7 @@ impl Localizer {
     /// reference's surfaces; `psi` itself where there is a gyro, no reference, or no alignment.
     /// A heading moved here is the tracker's from now on, and the position moves with it.
     pub(super) fn turn_on_reference(&mut self, att: Attitude, psi: f64, refined: bool) -> f64 {
+        self.aligned_share = 0.0;
         let c = &self.cfg;
         let wanted = c.keyframe_turn && c.keyframes && c.surface_refine && c.heading_belief;
         if !wanted || self.gyro_rate(att).is_some() {
@@ -37,6 +38,7 @@ impl Localizer {
         let Some(a) = res else {
             return psi;
         };
+        self.aligned_share = a.paired as f64 / self.cur_surfaces.len().max(1) as f64;
         // A Kalman update of the heading: step 4's (the belief's spread) against the
         // reference's carried on by the alignment.
         let grid_var = self.heading.belief_sigma().powi(2);

@@ -250,6 +250,14 @@ impl Localizer {
             return true;
         }
         let moved = (self.pos[0] - r.pos[0]).hypot(self.pos[1] - r.pos[1]);
+        let far = moved > self.cfg.keyframe_max_distance_m
+            || wrap_pi(psi - r.psi).abs() > self.cfg.keyframe_max_turn_deg.to_radians();
+        // Beyond the paper: a frame whose every point was aligned with the reference says by
+        // how many of them paired whether the reference still explains its scan; its
+        // features' count says less (a cluttered room's frame shares one or two).
+        if self.aligned_share >= self.cfg.keyframe_aligned_share {
+            return far;
+        }
         // A wall direction this frame sees and the reference lacks (a corridor's end wall back
         // in the plane after the tilt of an acceleration): without a new reference the axis it
         // observes stays on the prediction until the vehicle has moved on.
@@ -257,10 +265,7 @@ impl Localizer {
             .cur_lines
             .iter()
             .any(|l| r.lines.iter().all(|m| m.class != l.class));
-        new_direction
-            || (matches < self.cfg.keyframe_min_matches && available > matches)
-            || moved > self.cfg.keyframe_max_distance_m
-            || wrap_pi(psi - r.psi).abs() > self.cfg.keyframe_max_turn_deg.to_radians()
+        new_direction || (matches < self.cfg.keyframe_min_matches && available > matches) || far
     }
 
     /// Features of this frame that the translation mode can match.
