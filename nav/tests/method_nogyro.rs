@@ -35,11 +35,24 @@ fn papers() -> Config {
 
 /// Worst heading error (degrees) and ATE RMSE (metres) of an estimate-only flight along `pose`.
 fn fly(cfg: &Config, world: &World, pose: &dyn Fn(f64) -> Pose, scans: usize) -> (f64, f64) {
+    let (worst, ate, _) = fly_steps(cfg, world, pose, scans);
+    (worst, ate)
+}
+
+/// As `fly`, with the mean change of the heading error from one frame to the next (degrees):
+/// how much the motion between frames is turned wrong.
+fn fly_steps(
+    cfg: &Config,
+    world: &World,
+    pose: &dyn Fn(f64) -> Pose,
+    scans: usize,
+) -> (f64, f64, f64) {
     let g = sick_lms();
     let dt = 0.25;
     let mut loc = Localizer::new(cfg, g, ScanGeometry::urg04lx());
     let p0 = pose(0.0);
     let (mut worst, mut sq, mut n) = (0.0f64, 0.0, 0);
+    let (mut last, mut steps) = (None, Vec::new());
     let mut yaw_map0 = None;
     for k in 0..scans {
         let t = k as f64 * dt;
@@ -54,6 +67,9 @@ fn fly(cfg: &Config, world: &World, pose: &dyn Fn(f64) -> Pose, scans: usize) ->
         let y0 = *yaw_map0.get_or_insert(e.yaw - p0.yaw);
         let herr = wrap_pi(e.yaw - y0 - p.yaw).to_degrees();
         worst = worst.max(herr.abs());
+        if let Some(l) = last.replace(herr) {
+            steps.push((herr - l).abs());
+        }
         // Origin-aligned position error: the map frame is the start rotated by y0.
         let (s, c) = y0.sin_cos();
         let (dx, dy) = (p.x - p0.x, p.y - p0.y);
@@ -61,7 +77,8 @@ fn fly(cfg: &Config, world: &World, pose: &dyn Fn(f64) -> Pose, scans: usize) ->
         sq += (e.x - mx).powi(2) + (e.y - my).powi(2);
         n += 1;
     }
-    (worst, (sq / n as f64).sqrt())
+    let step = steps.iter().sum::<f64>() / steps.len().max(1) as f64;
+    (worst, (sq / n as f64).sqrt(), step)
 }
 
 /// A slow loop through the office whose yaw rate swings up to 80 deg/s (20 degrees per scan).
@@ -138,4 +155,25 @@ fn skewed_desks_do_not_turn_the_map() {
         a <= a_paper + 0.02,
         "default ATE {a} m, paper's {a_paper} m"
     );
+}
+
+#[test]
+fn the_keyframe_alignment_steadies_the_heading_among_skewed_desks() {
+    let room = room_with_skewed_desks();
+    let off = Config {
+        keyframe_turn: false,
+        ..Config::default()
+    };
+    let (h_off, a_off, s_off) = fly_steps(&off, &room, &creeping_turns, 60);
+    let (h, a, s) = fly_steps(&Config::default(), &room, &creeping_turns, 60);
+    eprintln!(
+        "skewed desks, heading max / ATE / mean step of the heading error: without the keyframe \
+         alignment {h_off:.2} deg, {a_off:.3} m, {s_off:.3} deg; with it {h:.2} deg, {a:.3} m, {s:.3} deg"
+    );
+    // 0.041 against 0.058 deg when written.
+    assert!(
+        s < 0.85 * s_off,
+        "steps {s} deg with it, {s_off} deg without"
+    );
+    assert!(h < 3.0 && a <= a_off + 0.005, "{h} deg, {a} m");
 }
