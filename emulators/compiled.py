@@ -3,8 +3,9 @@
 `make` builds the library (`make kernels`, run by every target that flies). Each kernel computes
 what a numpy path beside its caller computes, bit for bit (tests compare them), at a fraction of
 the cost: ray casting (`harness/kernel.py`) and the beams' geometry (`harness/raycast.py`), a
-revolution's error codes (`emulators/scip/scan.py`) and the plant's steps with the autopilot's
-outer loop (`emulators/pixhawk/ahead.py`). Without the library the numpy paths are used; `HIL_KERNEL=numpy` asks
+revolution's error codes (`emulators/scip/scan.py`), the plant's steps with the autopilot's
+outer loop (`emulators/pixhawk/ahead.py`) and the accelerometer's reading
+(`emulators/pixhawk/streams.py`). Without the library the numpy paths are used; `HIL_KERNEL=numpy` asks
 for them, and `HIL_KERNEL=require` makes a missing library an error instead (`make test` sets it,
 so a broken build cannot pass unnoticed).
 """
@@ -17,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-ABI = 4
+ABI = 5
 LIBRARY = (Path(__file__).resolve().parent.parent / "kernels" / "target" / "release"
            / "libhil_kernels.so")
 _P = ctypes.c_void_p  # every array goes as its plain address (`ndarray.ctypes.data`)
@@ -53,6 +54,8 @@ def _load() -> ctypes.CDLL | None:
     lib.hil_plant_run.restype = ctypes.c_size_t
     lib.hil_plant_run.argtypes = [_P, _P, _P, ctypes.c_double, ctypes.c_double, ctypes.c_size_t,
                                   _P]
+    lib.hil_specific_force.restype = None
+    lib.hil_specific_force.argtypes = [ctypes.c_double] * 6 + [_P]
     return lib
 
 
@@ -109,6 +112,15 @@ def beam_geometry(rows: np.ndarray, times: np.ndarray, beams: np.ndarray,
 
 
 _D3 = ctypes.c_double * 3
+
+
+def specific_force(acc: list[float], roll: float, pitch: float, yaw: float) -> list[float]:
+    """The accelerometer's reading (FRD) for the world acceleration `acc` (ENU) at an attitude:
+    `streams.specific_force_frd`'s numpy path, bit for bit, at a tenth of its cost."""
+    assert LIB is not None, "check available() first"
+    out = _D3()
+    LIB.hil_specific_force(acc[0], acc[1], acc[2], roll, pitch, yaw, out)
+    return list(out)
 
 
 class PlantC(ctypes.Structure):

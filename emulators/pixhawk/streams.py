@@ -12,6 +12,7 @@ from collections.abc import Callable
 import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 
+from emulators import compiled
 from emulators.pixhawk.context import Autopilot
 from emulators.pixhawk.frames import euler_to_quat
 from emulators.pixhawk.linkstate import LinkState
@@ -143,9 +144,19 @@ BUILDERS: dict[int, Builder] = {
 }
 
 
+def specific_force(acc_enu: np.ndarray, roll: float, pitch: float, yaw: float) -> list[float]:
+    """`specific_force_frd` as plain floats, compiled when the kernels are built (the IMU
+    stream's, 50 Hz: 2 us a call rather than numpy's 20)."""
+    if compiled.available():
+        return compiled.specific_force(np.asarray(acc_enu, float).tolist(), float(roll),
+                                       float(pitch), float(yaw))
+    return specific_force_frd(acc_enu, roll, pitch, yaw).tolist()
+
+
 def specific_force_frd(acc_enu: np.ndarray, roll: float, pitch: float,
                        yaw: float) -> np.ndarray:
-    """What an accelerometer on the body reads (FRD), from the world acceleration (ENU)."""
+    """What an accelerometer on the body reads (FRD), from the world acceleration (ENU): the
+    numpy path of `compiled.specific_force`."""
     f = np.asarray(acc_enu, float) + np.array([0.0, 0.0, G])
     cr, sr = np.cos(roll), np.sin(roll)
     cp, sp = np.cos(pitch), np.sin(pitch)

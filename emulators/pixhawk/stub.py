@@ -298,8 +298,8 @@ class PixhawkStub(LoopDevice):
 
     def reported_imu(self, now: float) -> tuple[list[float], list[float]]:
         s = self.vehicle.state
-        acc = streams.specific_force_frd(s.acc, s.roll, s.pitch, s.yaw)
-        acc_out, gyro = self.failures.corrupt_imu(acc.tolist(), self._rates_frd())
+        acc = streams.specific_force(s.acc, s.roll, s.pitch, s.yaw)
+        acc_out, gyro = self.failures.corrupt_imu(acc, self._rates_frd())
         return acc_out, (gyro if self.has_gyro else [math.nan] * 3)
 
     def landed_state(self) -> int:

@@ -15,11 +15,14 @@
 //!
 //! `hil_plant_run` is the plant's 250 Hz step with the autopilot's outer loop before it
 //! (emulators/pixhawk/ahead.py), as many steps as it may take at once.
+//!
+//! `hil_specific_force` is what the stub's accelerometer reads (emulators/pixhawk/streams.py).
 
 mod broad;
 mod contact;
 mod geometry;
 mod hits;
+mod imu;
 pub mod plant;
 pub mod pymath;
 mod scan;
@@ -34,7 +37,7 @@ pub const NONE: i8 = 2;
 /// The version of this ABI; `harness/kernel.py` refuses a library that answers another.
 #[no_mangle]
 pub extern "C" fn hil_kernels_abi() -> u32 {
-    4
+    5
 }
 
 /// A world as column arrays (harness/world/model.py `WorldArrays`), borrowed from Python.
@@ -230,4 +233,23 @@ pub unsafe extern "C" fn hil_beam_geometry(
         origins[3 * i..3 * i + 3].copy_from_slice(&o);
         dirs[3 * i..3 * i + 3].copy_from_slice(&d);
     }
+}
+
+/// The specific force (FRD) for the world acceleration `ax`, `ay`, `az` (ENU) at `roll`,
+/// `pitch`, `yaw`, into `out` (3 values): `imu::specific_force_frd`.
+///
+/// # Safety
+/// `out` must be valid for 3 writes.
+#[no_mangle]
+pub unsafe extern "C" fn hil_specific_force(
+    ax: f64,
+    ay: f64,
+    az: f64,
+    roll: f64,
+    pitch: f64,
+    yaw: f64,
+    out: *mut f64,
+) {
+    let f = imu::specific_force_frd([ax, ay, az], roll, pitch, yaw);
+    std::slice::from_raw_parts_mut(out, 3).copy_from_slice(&f);
 }
