@@ -2,9 +2,9 @@
 //! numpy path this is, bit for bit): the world acceleration plus gravity, rotated into the body
 //! (R = Rz Ry Rx transposed) and turned from FLU to FRD. numpy's `r.T @ f` for a 3x3 matrix
 //! goes to BLAS's gemv, which on this machine sums each component from zero in fused
-//! multiply-adds and adds the sum to the zeroed output, fma(r2, f2, fma(r1, f1, fma(r0, f0, 0)))
-//! + 0 (tests/pixhawk/test_imu_kernel.py checks that numpy still does); the sines and cosines
-//! are libm's, as numpy's are.
+//! multiply-adds and adds the sum to the zeroed output, that is
+//! `fma(r2, f2, fma(r1, f1, fma(r0, f0, 0))) + 0` (tests/pixhawk/test_imu_kernel.py checks that
+//! numpy still does); the sines and cosines are libm's, as numpy's are.
 
 /// Standard gravity (emulators/pixhawk/vehicle.py `G`).
 const G: f64 = 9.80665;
