@@ -68,6 +68,27 @@ def data_lines(payload: bytes) -> list[bytes]:
     return [payload[i * BLOCK : (i + 1) * BLOCK] + sums_b[i : i + 1] for i in range(lines)]
 
 
+def data_block(payload: bytes) -> bytes:
+    """`data_lines(payload)`, each followed by LF, as one bytes object built in one pass (a
+    scan's 52 lines at 40 Hz on each scanner): the same bytes as joining them."""
+    n = len(payload)
+    if n == 0:
+        return b""
+    lines = -(-n // BLOCK)
+    data = np.zeros(lines * BLOCK, dtype=np.uint8)
+    data[:n] = np.frombuffer(payload, dtype=np.uint8)
+    data = data.reshape(lines, BLOCK)  # zeros pad the last line and add nothing to its sum
+    rows = np.empty((lines, BLOCK + 2), dtype=np.uint8)
+    rows[:, :BLOCK] = data
+    rows[:, BLOCK] = (data.sum(axis=1, dtype=np.int64) & 0x3F) + 0x30
+    rows[:, BLOCK + 1] = LF[0]
+    flat = rows.reshape(-1)
+    short = lines * BLOCK - n  # the zeros padding the last line, between its data and its sum
+    if short:
+        return flat[: len(flat) - 2 - short].tobytes() + flat[-2:].tobytes()
+    return flat.tobytes()
+
+
 def status_line(status: bytes) -> bytes:
     """Two status characters and their sum, e.g. b"00P" (docs/SCIP.md 1.2)."""
     return status + checksum(status)
@@ -87,7 +108,12 @@ def timestamp_line(ms: int) -> bytes:
 
 def frame(echo: bytes, status: bytes, lines: Sequence[bytes] = ()) -> bytes:
     """One SCIP 2.0 reply: echo, status + sum, payload lines, and the closing empty line."""
-    return echo + LF + status_line(status) + LF + b"".join(line + LF for line in lines) + LF
+    return frame_block(echo, status, b"".join(line + LF for line in lines))
+
+
+def frame_block(echo: bytes, status: bytes, block: bytes) -> bytes:
+    """`frame` of payload lines already joined, each followed by LF (`block`)."""
+    return echo + LF + status_line(status) + LF + block + LF
 
 
 def frame_scip11(echo: bytes, status: bytes, lines: Sequence[bytes] = ()) -> bytes:

@@ -20,7 +20,7 @@ from emulators.scip import codec, commands
 from emulators.scip.faults import Faults
 from emulators.scip.models import ScannerModel, model_named
 from emulators.scip.room import DefaultRoom, RangeSource
-from emulators.scip.scan import ScanSampler, encode_scan, scan_lines
+from emulators.scip.scan import ScanSampler, encode_scan, scan_block, scan_lines
 
 EPS = 1e-9  # float slack when comparing simulated times to scan boundaries
 MAX_LINE = 512  # a command line longer than this is cut (no real command comes close)
@@ -180,9 +180,14 @@ class ScipDevice:
         return self._scan_lines(kind, t0, start, end, size)
 
     def _scan_lines(self, kind: str, t0: float, start: int, end: int, size: int) -> list[bytes]:
+        return scan_lines(*self._scan_data(kind, t0, start, end, size))
+
+    def _scan_data(self, kind: str, t0: float, start: int, end: int,
+                   size: int) -> tuple[int, bytes]:
+        """The timer value and the encoded data of the sweep that starts at `t0`."""
         dist, inten = self.sampler.revolution(t0)
         data = encode_scan(kind, dist, inten, start, end, size, self.model.dmin)
-        return scan_lines(self.timer_ms(max(t0, self._timer_zero)), data)
+        return self.timer_ms(max(t0, self._timer_zero)), data
 
     def _send_scan(self, now: float) -> None:
         s = self.stream
@@ -207,8 +212,8 @@ class ScipDevice:
             self.laser_on = False
             self.emit(codec.frame(s.echo_with_remaining(), b"%02d" % self.error_code), now)
             return
-        lines = self._scan_lines(s.kind, t0, s.start, s.end, s.cluster)
-        clean = codec.frame(s.echo_with_remaining(), b"99", lines)
+        block = scan_block(*self._scan_data(s.kind, t0, s.start, s.end, s.cluster))
+        clean = codec.frame_block(s.echo_with_remaining(), b"99", block)
         msg = self.faults.filter_scan(clean, now)
         # Whether the client got the scan as measured: a corrupted or torn one is not a scan a
         # correct client answers (the harness's lockstep hold needs to know).

@@ -121,3 +121,8 @@ def encode_scan(
 def scan_lines(timer_ms: int, data: bytes) -> list[bytes]:
     """Timestamp line then the 64-character data lines, each with its sum."""
     return [codec.timestamp_line(timer_ms), *codec.data_lines(data)]
+
+
+def scan_block(timer_ms: int, data: bytes) -> bytes:
+    """`scan_lines` joined, each line followed by LF (`codec.frame_block`'s payload)."""
+    return codec.timestamp_line(timer_ms) + codec.LF + codec.data_block(data)

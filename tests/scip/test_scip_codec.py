@@ -119,3 +119,8 @@ def test_parse_rejects_malformed(raw):
 )
 def test_tag_rules(tag, status):
     assert codec.tag_error(tag) == status
+
+
+@given(st.binary(max_size=400))
+def test_a_data_block_is_the_data_lines_joined(payload):
+    assert codec.data_block(payload) == b"".join(x + codec.LF for x in codec.data_lines(payload))
