@@ -120,7 +120,7 @@ def lockstep_speed(tmp: Path) -> list[dict]:
         for name in FIXTURES:
             now = bench_lockstep.fly(name, None, tmp / f"ls-{name}")
             res = now["result"]
-            base = bench_lockstep.fly_baseline(tree, name, str(REPO / "nav/target/release/orthonav"))
+            base = bench_lockstep.fly_process(tree, name, str(REPO / "nav/target/release/orthonav"))
             med, p99 = _cost_ms(res)
             rows.append({"scenario": name, "sim_s": res.sim_s, "wall_s": now["wall"],
                          "speed": res.sim_s / now["wall"], "cpu_s": now["cpu"],

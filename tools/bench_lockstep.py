@@ -1,22 +1,27 @@
 """Lockstep speed of the harness: fly a scenario (office_loop) N times with the reference
-navigator and print wall seconds, simulated seconds and the speed factor (medians), then the
-ray-casting cost of one 1081-beam scan against a 200-wall building.
+navigator and print wall seconds, simulated seconds, CPU seconds and the speed factors
+(medians), then the ray-casting cost of one 1081-beam scan against a 200-wall building.
 
 `python tools/bench_lockstep.py [-n 3] [--scenario office_loop] [--nav PATH] [--no-pin]
 [--baseline [COMMIT]]`
 
-With `--baseline` the same figures are measured for an earlier commit too (default `BASELINE`,
-the harness before the lockstep work of issue 13's second round), in the same run: its tree is
-exported with `git archive`, its compiled kernels built there when it has them (`kernels/`, so
-both harnesses cast rays the same way), and its own copy of this script flies the same scenario,
-with the same navigator binary, alternating with this checkout's flights so both see the same
-machine.
+Every flight is a process of its own (this script run again with `-n 1 --child`), as `hil run`
+and every flight of a battery is: its first flight pays what is imported lazily (matplotlib for
+the picture), and the process's whole CPU (interpreter start-up and imports included) is
+measured beside the run's own. With `--baseline` the same figures are measured for an earlier
+commit too (default `BASELINE`, the harness before the lockstep work of issue 13's second
+round), in the same run: its tree is exported with `git archive`, its compiled kernels built
+there when it has them (`kernels/`, so both harnesses cast rays the same way), and its own copy
+of this script flies the same scenario, with the same navigator binary, alternating with this
+checkout's flights so both see the same machine.
 
 By default the process and the navigator it starts are pinned to one CPU (the first this process
 may use), so the figure includes the navigator's own cost, as on a one-core machine. Wall time
 is measured two ways: the whole run (`run_scenario`: set-up, flight, judge, report, PNG) and the
-flight alone (the session's drive loop). Nothing here is a timed assertion: it prints figures.
-The machine's load is printed with them (`os.getloadavg`), since a shared machine is noisy.
+flight alone (the session's drive loop). CPU three ways: the run's (`run_scenario`, in the
+flight's process), the navigator's, and the flight's whole process (start-up and imports too,
+less the navigator's). Nothing here is a timed assertion: it prints figures. The machine's load
+is printed with them (`os.getloadavg`), since a shared machine is noisy.
 """
 
 from __future__ import annotations
@@ -120,30 +125,36 @@ def export_tree(commit: str, dest: Path) -> Path:
     return dest
 
 
-def _baseline_env(tree: Path) -> dict[str, str]:
-    """The baseline flies with its compiled kernels when it has them, numpy otherwise."""
+def _tree_env(tree: Path) -> dict[str, str]:
+    """A tree flies with its compiled kernels when it has them, numpy otherwise."""
     built = any((tree / "kernels" / "target" / "release").glob("libhil_kernels.*"))
     return {**os.environ, "HIL_KERNEL": "require" if built else "numpy"}
 
 
-def fly_baseline(tree: Path, name: str, nav: str) -> dict:
-    """One flight of `name` by the exported tree's own bench script (its harness, our navigator
-    binary), figures parsed from what it prints."""
-    env = _baseline_env(tree)
-    out = subprocess.run([sys.executable, str(tree / "tools" / "bench_lockstep.py"), "-n", "1",
-                          "--scenario", name, "--nav", nav, "--no-raycast", "--no-pin"],
-                         cwd=tree, env=env, capture_output=True, text=True, check=True).stdout
+def fly_process(tree: Path, name: str, nav: str) -> dict:
+    """One flight of `name` in a process of its own, by `tree`'s own bench script (its harness,
+    our navigator binary): figures parsed from what it prints, and the process's whole CPU
+    (everything it and its children used, less the navigator's figure)."""
+    script = tree / "tools" / "bench_lockstep.py"
+    argv = [sys.executable, str(script), "-n", "1", "--scenario", name, "--nav", nav,
+            "--no-raycast", "--no-pin"]
+    if "--child" in script.read_text():  # older scripts fly in their own process with -n 1
+        argv.append("--child")
+    kids0 = _child_cpu()
+    out = subprocess.run(argv, cwd=tree, env=_tree_env(tree), capture_output=True, text=True,
+                         check=True).stdout
+    whole = _child_cpu() - kids0
     m = _RUN_LINE.search(out)
     if m is None:
-        raise RuntimeError(f"baseline bench printed no run line:\n{out}")
+        raise RuntimeError(f"bench of {tree} printed no run line:\n{out}")
     sim, wall, drive, cpu, nav_cpu = (float(x) for x in m.groups()[:5])
     return {"sim": sim, "wall": wall, "drive": drive, "cpu": cpu, "nav_cpu": nav_cpu,
-            "passed": m.group(6) == "passed"}
+            "process_cpu": whole - nav_cpu, "passed": m.group(6) == "passed"}
 
 
 def baseline_raycast_ms(tree: Path) -> tuple[float, float]:
     out = subprocess.run([sys.executable, str(tree / "tools" / "bench_lockstep.py"), "-n", "0",
-                          "--no-pin"], cwd=tree, env=_baseline_env(tree),
+                          "--no-pin"], cwd=tree, env=_tree_env(tree),
                          capture_output=True, text=True, check=True).stdout
     m = _RAYCAST_LINE.search(out)
     if m is None:
@@ -156,7 +167,7 @@ def medians(rows: list[dict]) -> dict:
     if not rows:
         return {}
     med = {k: statistics.median(r[k] for r in rows) for k in ("sim", "wall", "drive", "cpu",
-                                                               "nav_cpu")}
+                                                               "nav_cpu", "process_cpu")}
     med["speed"] = med["sim"] / med["wall"]
     med["flight_speed"] = med["sim"] / med["drive"]
     med["passed"] = all(r["passed"] for r in rows)
@@ -170,12 +181,12 @@ def compare(name: str, runs: int, nav: str | None, tree: Path | None, tmp: Path,
     nav_bin = str(ORTHONAV) if nav is None else nav.split()[0]
     now_rows, base_rows = [], []
     for i in range(runs):
-        r = fly(name, nav, tmp / f"{name}-{i}")
+        r = fly_process(REPO_ROOT, name, nav_bin)
         now_rows.append(r)
         if report:
             _print_run("now", i, r)
         if tree is not None:
-            b = fly_baseline(tree, name, nav_bin)
+            b = fly_process(tree, name, nav_bin)
             base_rows.append(b)
             if report:
                 _print_run("baseline", i, b)
@@ -186,7 +197,8 @@ def _print_run(label: str, i: int, r: dict) -> None:
     print(f"  {label} run {i + 1}: {r['sim']:.1f} s simulated, {r['wall']:.2f} s wall "
           f"({r['sim'] / r['wall']:.1f}x), flight {r['drive']:.2f} s "
           f"({r['sim'] / r['drive']:.1f}x); CPU harness {r['cpu']:.2f} s, navigator "
-          f"{r['nav_cpu']:.2f} s; {'passed' if r['passed'] else 'FAILED'}", flush=True)
+          f"{r['nav_cpu']:.2f} s; {'passed' if r['passed'] else 'FAILED'}"
+          + (f"; process {r['process_cpu']:.2f} s" if "process_cpu" in r else ""), flush=True)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -198,6 +210,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--no-raycast", action="store_true")
     ap.add_argument("--baseline", nargs="?", const=BASELINE, metavar="COMMIT",
                     help=f"measure COMMIT's harness beside this one (default {BASELINE[:8]})")
+    ap.add_argument("--child", action="store_true",
+                    help="fly in this process (what each flight's own process runs)")
     args = ap.parse_args(argv)
     nav = None
     if args.nav:
@@ -210,6 +224,10 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{args.scenario} in lockstep x{args.runs} ({pin}; load {_load()})", flush=True)
     with tempfile.TemporaryDirectory(prefix="hil-bench-lockstep-") as t:
         tmp = Path(t)
+        if args.child:
+            for i in range(args.runs):
+                _print_run("now", i, fly(args.scenario, nav, tmp / f"{args.scenario}-{i}"))
+            return 0
         tree = None
         if args.baseline:
             (tmp / "baseline").mkdir()
@@ -220,7 +238,10 @@ def main(argv: list[str] | None = None) -> int:
                 print(f"  median {label}: {med['sim']:.1f} s simulated, {med['wall']:.2f} s wall, "
                       f"speed {med['speed']:.1f}x (flight alone {med['drive']:.2f} s, "
                       f"{med['flight_speed']:.1f}x); CPU harness {med['cpu']:.2f} s, navigator "
-                      f"{med['nav_cpu']:.2f} s; load {_load()}", flush=True)
+                      f"{med['nav_cpu']:.2f} s, {med['sim'] / (med['cpu'] + med['nav_cpu']):.1f}x "
+                      f"simulated per CPU s; process {med['process_cpu']:.2f} s "
+                      f"({med['sim'] / (med['process_cpu'] + med['nav_cpu']):.1f}x); "
+                      f"load {_load()}", flush=True)
         if not args.no_raycast:
             med, best = raycast_ms()
             print(f"raycast: 1081 beams x 200 walls + 10 pillars: median {med:.3f} ms, "
