@@ -6,6 +6,7 @@
 
 from __future__ import annotations
 
+import copy
 import math
 from collections.abc import Callable
 
@@ -123,9 +124,10 @@ def _request_message(stub: Autopilot, lk: LinkState, a: list[float], now: float)
     builder = streams.BUILDERS.get(msg_id)
     if builder is None:
         return M.MAV_RESULT_UNSUPPORTED, None
-    msg = builder(stub, lk, now)
-    if msg is None:
+    built = builder(stub, lk, now)
+    if built is None:
         return M.MAV_RESULT_FAILED, None  # e.g. HOME_POSITION before a home exists
+    msg = copy.copy(built)  # sent after the ACK: a stream's next tick refills the link's own
     return M.MAV_RESULT_ACCEPTED, lambda: stub.send(lk, msg, now)
 
 

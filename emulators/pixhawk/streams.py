@@ -62,20 +62,20 @@ Builder = Callable[[Autopilot, LinkState, float], mavlink.MAVLink_message | None
 
 def attitude(stub: Autopilot, lk: LinkState, now: float) -> mavlink.MAVLink_message:
     roll, pitch, yaw, rates = stub.reported_attitude(now)
-    return lk.mav.attitude_encode(stub.boot_ms(now), roll, pitch, yaw, *rates)
+    return lk.refill(lk.mav.attitude_encode, stub.boot_ms(now), roll, pitch, yaw, *rates)
 
 
 def attitude_quaternion(stub: Autopilot, lk: LinkState, now: float) -> mavlink.MAVLink_message:
     roll, pitch, yaw, rates = stub.reported_attitude(now)
-    return lk.mav.attitude_quaternion_encode(stub.boot_ms(now), *euler_to_quat(roll, pitch, yaw),
-                                             *rates, [0.0, 0.0, 0.0, 0.0])
+    return lk.refill(lk.mav.attitude_quaternion_encode, stub.boot_ms(now),
+                     *euler_to_quat(roll, pitch, yaw), *rates, [0.0, 0.0, 0.0, 0.0])
 
 
 def local_position_ned(stub: Autopilot, lk: LinkState, now: float) -> mavlink.MAVLink_message | None:
     if not stub.estimator.position_valid(now):
         return None  # EKF2 publishes no valid local position: PX4 stops the stream's content
     p, v = stub.estimated_position()
-    return lk.mav.local_position_ned_encode(stub.boot_ms(now), *p, *v)
+    return lk.refill(lk.mav.local_position_ned_encode, stub.boot_ms(now), *p, *v)
 
 
 def sys_status(stub: Autopilot, lk: LinkState, now: float) -> mavlink.MAVLink_message:
@@ -103,8 +103,8 @@ def extended_sys_state(stub: Autopilot, lk: LinkState, now: float) -> mavlink.MA
 def highres_imu(stub: Autopilot, lk: LinkState, now: float) -> mavlink.MAVLink_message:
     acc, gyro = stub.reported_imu(now)
     fields = HIGHRES_ALL if stub.has_gyro else HIGHRES_ALL & ~HIGHRES_GYRO
-    return lk.mav.highres_imu_encode(int(now * 1e6), *acc, *gyro, 0.21, 0.0, 0.42, 1013.25, 0.0,
-                                     0.0, 25.0, fields)
+    return lk.refill(lk.mav.highres_imu_encode, int(now * 1e6), *acc, *gyro, 0.21, 0.0, 0.42,
+                     1013.25, 0.0, 0.0, 25.0, fields)
 
 
 def home_position(stub: Autopilot, lk: LinkState, now: float) -> mavlink.MAVLink_message | None:
