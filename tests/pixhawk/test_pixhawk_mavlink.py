@@ -427,11 +427,11 @@ def test_a_stub_without_a_gyro_says_so():
 
     from emulators.pixhawk import PixhawkStub
     from emulators.pixhawk import streams as S
+    from emulators.pixhawk.linkstate import LinkState
 
     for has_gyro in (True, False):
         stub = PixhawkStub(companion=None, gcs=None, has_gyro=has_gyro)
-        mav = M.MAVLink(None)
-        lk = type("L", (), {"mav": mav})()
+        lk = LinkState(None, "companion", {}, 0.0)  # the builders use its encoder alone
         status = S.sys_status(stub, lk, 0.0)
         imu = S.highres_imu(stub, lk, 0.0)
         att = S.attitude(stub, lk, 0.0)
