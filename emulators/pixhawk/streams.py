@@ -74,7 +74,7 @@ def attitude_quaternion(stub: Autopilot, lk: LinkState, now: float) -> mavlink.M
 def local_position_ned(stub: Autopilot, lk: LinkState, now: float) -> mavlink.MAVLink_message | None:
     if not stub.estimator.position_valid(now):
         return None  # EKF2 publishes no valid local position: PX4 stops the stream's content
-    p, v = stub.estimated_position()
+    p, v = stub.estimated_state()  # estimated_position() on plain floats, bit for bit
     return lk.refill(lk.mav.local_position_ned_encode, stub.boot_ms(now), *p, *v)
 
 
