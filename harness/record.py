@@ -32,10 +32,8 @@ from foxglove_schemas_protobuf.SceneEntity_pb2 import SceneEntity
 from foxglove_schemas_protobuf.SceneUpdate_pb2 import SceneUpdate
 from foxglove_schemas_protobuf.Vector3_pb2 import Vector3
 from mcap.reader import make_reader
-from mcap.writer import CompressionType
+from mcap.writer import CompressionType, Writer
 from mcap_protobuf.schema import register_schema
-
-from harness.mcap_writer import MessageWriter
 
 RAW_ENCODING = "application/octet-stream"
 # The topics a run writes (and `read_run` reads back).
@@ -86,7 +84,7 @@ class Recorder:
     def __init__(self, path: str | Path, metadata: dict[str, dict[str, str]] | None = None) -> None:
         self.path = Path(path)
         self._f = open(self.path, "wb")
-        self._w = MessageWriter(self._f, compression=CompressionType.ZSTD)
+        self._w = Writer(self._f, compression=CompressionType.ZSTD)
         self._w.start(profile="", library="orthonav-hil")
         self._schemas: dict[str, int] = {}
         self._channels: dict[str, int] = {}
@@ -128,8 +126,7 @@ class Recorder:
             return
         seq = self._seq.get(topic, 0)
         self._seq[topic] = seq + 1
-        stamp = ns(t)
-        self._w.add_message(ch, stamp, data, stamp, seq)
+        self._w.add_message(ch, log_time=ns(t), publish_time=ns(t), data=data, sequence=seq)
         self.messages += 1
 
     def proto(self, topic: str, t: float, msg: object) -> None:
@@ -147,7 +144,7 @@ class Recorder:
             ch = self._plain_channel(f"/raw/{link}/{direction}", RAW_ENCODING)
             self._raw_channels[(link, direction)] = ch
         stamp = ns(t)
-        self._w.add_message(ch, stamp, bytes(data), stamp, self._raw_seq)
+        self._w.add_message(ch, log_time=stamp, publish_time=stamp, data=bytes(data), sequence=self._raw_seq)
         self._raw_seq += 1
         self.messages += 1
 
