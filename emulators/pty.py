@@ -41,11 +41,18 @@ PACED_BURST = 64  # bytes per burst on a paced link
 
 
 class OutputBatch:
-    """Ports with deferred output, flushed in the order they were first written to. The event
-    loop calls `flush` at the end of every iteration (`EventLoop.add_flush`)."""
+    """Ports with deferred output, flushed in the order they were first written to, except
+    `last`, flushed after every other. The event loop calls `flush` at the end of every
+    iteration (`EventLoop.add_flush`).
 
-    def __init__(self) -> None:
+    `last` is the port whose message completes a navigator's frame (the horizontal scanner): a
+    navigator takes in what the other links hold when that message is complete, so whatever
+    they were given in the same iteration (a telemetry message at the scan's own instant) must
+    be there before it, not raced against the navigator's reading of the scan."""
+
+    def __init__(self, last: PtyPort | None = None) -> None:
         self._ports: list[PtyPort] = []
+        self.last = last
 
     def add(self, port: PtyPort) -> None:
         self._ports.append(port)
@@ -54,8 +61,14 @@ class OutputBatch:
         if not self._ports:
             return
         ports, self._ports = self._ports, []
+        held = None
         for port in ports:
-            port.flush_pending()
+            if port is self.last:
+                held = port
+            else:
+                port.flush_pending()
+        if held is not None:
+            held.flush_pending()
 
 
 class PtyPort:

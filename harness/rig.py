@@ -149,8 +149,9 @@ class Rig:
             instant=self.lockstep, links=links)
         self.lidar_h.port.tap = lambda d, b, t: self.rec.raw("lidar_h", d, t, b)
         self.lidar_v.port.tap = lambda d, b, t: self.rec.raw("lidar_v", d, t, b)
-        # Each iteration's output to a pty goes out in one write per port, in order.
-        self._out_batch = OutputBatch()
+        # Each iteration's output to a pty goes out in one write per port, in order, the
+        # horizontal scanner's last (docs/CONTRACT.md, "Lockstep").
+        self._out_batch = OutputBatch(last=self.lidar_h.port)
         ptys = [p for p in (self.lidar_h.port, self.lidar_v.port, getattr(self.stub.links[0].link, "port", None))
                 if isinstance(p, PtyPort)]
         for port in ptys:

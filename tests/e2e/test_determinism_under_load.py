@@ -1,7 +1,9 @@
 """Lockstep owes nothing to wall time: the same scenario flown several times while every core is
 kept busy (busy processes with random short sleeps, started and stopped by the test) gives the
 same bytes each way on every link, and the same trajectories; also through a gap in the
-horizontal scans, where time holds until the navigator has settled instead of until it answers."""
+horizontal scans, where time holds until the navigator has settled instead of until it answers;
+and through malformed scans, whose telemetry at a scan's own instant once raced the scan (two
+flights out of six differed under load before the scanner's port was written last)."""
 
 import sys
 from pathlib import Path
@@ -9,6 +11,7 @@ from pathlib import Path
 import pytest
 
 from harness.fixtures import ORTHONAV, find_scenario
+from harness.scenario import Scenario
 from harness.record import read_run
 from harness.run import RunOptions, run_scenario
 
@@ -16,7 +19,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "tools"))
 from load import Load  # noqa: E402
 
 DATA = Path(__file__).parent / "data"
-RUNS = {"hop": 4, "hop_gap": 2}
+RUNS = {"hop": 4, "hop_gap": 2, "fault_malformed_scan": 2}
 
 pytestmark = [
     pytest.mark.e2e,
@@ -24,12 +27,18 @@ pytestmark = [
 ]
 
 
+def _scenario(name: str) -> Scenario:
+    """The tests' own scenarios by name, else a fixture's (fault scenarios as fault_NAME)."""
+    own = DATA / f"{name}.toml"
+    return find_scenario(own if own.exists() else name)
+
+
 @pytest.mark.parametrize("name", list(RUNS))
 def test_every_byte_is_the_same_in_every_run_under_load(tmp_path, name):
     runs = []
     with Load():
         for i in range(RUNS[name]):
-            res = run_scenario(find_scenario(DATA / f"{name}.toml"),
+            res = run_scenario(_scenario(name),
                                RunOptions(out=tmp_path / f"run{i}", quiet=True))
             assert res.passed, res.summary()
             runs.append((res, read_run(res.files["mcap"]).link_bytes()))

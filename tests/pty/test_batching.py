@@ -39,6 +39,31 @@ def test_deferred_output_goes_out_at_the_end_of_the_iteration_in_order(tmp_path)
     assert taps[-1] == ("tx", b"last", 3.0)
 
 
+def test_the_frame_port_goes_out_after_the_other_ports_of_its_iteration(tmp_path):
+    """A navigator takes in what the other links hold once a horizontal scan is complete: a
+    message given to another port at the scan's instant, after the scan, must still be written
+    before it (otherwise the navigator sees it or not as its reading races the harness's
+    writes: fault_malformed_scan flown six times under load gave two different flights)."""
+    order: list[str] = []
+    scan = PtyPort(tmp_path / "ttyH", tap=lambda d, b, t: order.append("scan"))
+    telemetry = PtyPort(tmp_path / "ttyM", tap=lambda d, b, t: order.append("telemetry"))
+    batch = OutputBatch(last=scan)
+    loop = EventLoop(mode="lockstep")
+    for port in (scan, telemetry):
+        port.batch = batch
+        loop.add(port)
+    loop.add_flush(batch.flush)
+    with serial.Serial(scan.path, 115200, timeout=1) as h, \
+            serial.Serial(telemetry.path, 115200, timeout=1) as m:
+        _wait(loop, lambda: scan.connected and telemetry.connected)
+        assert scan.write(b"scan", 1.0) and telemetry.write(b"attitude", 1.0)
+        loop.run_once()
+        assert order == ["telemetry", "scan"]
+        assert h.read(4) == b"scan" and m.read(8) == b"attitude"
+    scan.close()
+    telemetry.close()
+
+
 class _Steps(LoopDevice):
     """A fixed-step device that logs each instant it runs at (like the plant)."""
 
