@@ -11,9 +11,9 @@ from pathlib import Path
 import pytest
 
 from harness.fixtures import ORTHONAV, find_scenario
-from harness.scenario import Scenario
 from harness.record import read_run
 from harness.run import RunOptions, run_scenario
+from harness.scenario import Scenario
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "tools"))
 from load import Load  # noqa: E402
