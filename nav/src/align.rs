@@ -266,6 +266,39 @@ mod tests {
         );
     }
 
+    proptest::proptest! {
+        /// Whatever the scans (a few walls anywhere, short or long, crossing or parallel, with
+        /// noise and stray points), an alignment is either refused or finite within its bound.
+        #[test]
+        fn an_alignment_is_refused_or_finite(
+            walls in proptest::collection::vec(
+                ((-5.0f64..5.0, -5.0f64..5.0), (-5.0f64..5.0, -5.0f64..5.0)), 1..6),
+            strays in proptest::collection::vec((-20.0f64..20.0, -20.0f64..20.0), 0..40),
+            noise in 0.0f64..0.05,
+            shift in (-0.5f64..0.5, -0.5f64..0.5),
+            turn in -0.2f64..0.2,
+        ) {
+            let mut beams = Vec::new();
+            for ((ax, ay), (bx, by)) in walls {
+                if (bx - ax).hypot(by - ay) > 0.02 {
+                    beams.extend(along([ax, ay], [bx, by], [0.0, 0.0], noise));
+                }
+            }
+            beams.extend(strays.iter().map(|&(x, y)| crate::scan::BeamPoint {
+                p: [x, y],
+                range: x.hypot(y),
+                index: 0,
+            }));
+            let reference = surfaces_of(&beams, 0.0, 0.05);
+            let now = surfaces_of(&beams, turn, 0.0);
+            if let Some(a) = align_on_surfaces(&now, &reference, [shift.0, shift.1], &params()) {
+                proptest::prop_assert!(a.turn.abs() <= params().max_turn);
+                proptest::prop_assert!(a.t.iter().chain(&a.shift_per_turn).all(|v| v.is_finite()));
+                proptest::prop_assert!(!a.sigma.is_nan() && a.gain.is_finite());
+            }
+        }
+    }
+
     #[test]
     fn too_few_points_give_no_alignment() {
         let reference = surfaces_of(&room([0.0, 0.0], 0.0), 0.0, 0.05);
