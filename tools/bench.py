@@ -117,10 +117,14 @@ def lockstep_speed(tmp: Path) -> list[dict]:
     os.sched_setaffinity(0, {min(cpus)})
     rows = []
     try:
+        nav = str(REPO / "nav/target/release/orthonav")
         for name in FIXTURES:
-            now = bench_lockstep.fly(name, None, tmp / f"ls-{name}")
-            res = now["result"]
-            base = bench_lockstep.fly_process(tree, name, str(REPO / "nav/target/release/orthonav"))
+            # The verdict and the navigator's cost from a flight here; the speed from a flight in
+            # a process of its own, as the baseline's (a flight here after the first skips the
+            # imports a process pays: the comparison would favour this checkout).
+            res = bench_lockstep.fly(name, None, tmp / f"ls-{name}")["result"]
+            now = bench_lockstep.fly_process(REPO, name, nav)
+            base = bench_lockstep.fly_process(tree, name, nav)
             med, p99 = _cost_ms(res)
             rows.append({"scenario": name, "sim_s": res.sim_s, "wall_s": now["wall"],
                          "speed": res.sim_s / now["wall"], "cpu_s": now["cpu"],
@@ -129,7 +133,8 @@ def lockstep_speed(tmp: Path) -> list[dict]:
                          "base_wall_s": base["wall"], "base_speed": base["sim"] / base["wall"],
                          "base_cpu_s": base["cpu"], "base_nav_cpu_s": base["nav_cpu"],
                          "base_per_cpu": base["sim"] / (base["cpu"] + base["nav_cpu"]),
-                         "passed": res.passed and base["passed"], "cost_ms": med, "cost_p99_ms": p99})
+                         "passed": res.passed and now["passed"] and base["passed"],
+                         "cost_ms": med, "cost_p99_ms": p99})
             print(f"  lockstep {name:12s} {res.sim_s:6.1f} s simulated in {now['wall']:5.1f} s wall "
                   f"({res.sim_s / now['wall']:.1f}x), CPU {now['cpu']:.2f} s + navigator "
                   f"{now['nav_cpu']:.2f} s; baseline {base['wall']:5.1f} s "
@@ -223,9 +228,9 @@ def main() -> int:
         "",
         f"Each fixture flown by this checkout and by the harness of commit "
         f"{bench_lockstep.BASELINE[:8]} (before the second round of lockstep speed-ups; its compiled kernels built; "
-        "the same navigator binary), one after the other, pinned to one CPU with the navigator. "
-        "Wall time is the whole run (set-up, flight, judge, report, PNG); harness CPU is this "
-        f"process's. Machine load (1-minute average) when this was written: {os.getloadavg()[0]:.1f}.",
+        "the same navigator binary), one after the other, each flight a process of its own, pinned to "
+        "one CPU with the navigator. Wall time is the whole run (set-up, flight, judge, report, PNG); "
+        "harness CPU is the run's (`run_scenario`), less the navigator's. Machine load (1-minute average) when this was written: {os.getloadavg()[0]:.1f}.",
         "",
         *_table(ls, [("scenario", "scenario", ""), ("simulated s", "sim_s", ".1f"),
                      ("wall s before", "base_wall_s", ".1f"), ("wall s", "wall_s", ".1f"),
