@@ -165,8 +165,9 @@ pub struct Config {
     /// the predicted translation, metres.
     pub turn_offset_gate_m: f64,
     /// Without a gyro, align every point of the frame with the reference's surfaces, the
-    /// rotation free, and move the heading by `keyframe_turn_weight` of that alignment's turn
-    /// (`nav/src/align.rs`; beyond the paper; needs `surface_refine`'s surfaces).
+    /// rotation free, and weigh step 4's heading against the one that alignment carries from
+    /// the reference, by their variances (`nav/src/align.rs`, `localizer/keyframe_turn.rs`;
+    /// beyond the paper; needs `surface_refine`'s surfaces and `heading_belief`).
     pub keyframe_turn: bool,
     /// The least standard deviation an alignment's turn is taken to have, degrees: its own
     /// figure counts every point as independent, and neighbouring points' errors are not.
