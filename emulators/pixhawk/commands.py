@@ -6,7 +6,6 @@
 
 from __future__ import annotations
 
-import copy
 import math
 from collections.abc import Callable
 
@@ -127,8 +126,7 @@ def _request_message(stub: Autopilot, lk: LinkState, a: list[float], now: float)
     built = builder(stub, lk, now)
     if built is None:
         return M.MAV_RESULT_FAILED, None  # e.g. HOME_POSITION before a home exists
-    msg = copy.copy(built)  # sent after the ACK: a stream's next tick refills the link's own
-    return M.MAV_RESULT_ACCEPTED, lambda: stub.send(lk, msg, now)
+    return M.MAV_RESULT_ACCEPTED, lambda: stub.send_fields(lk, built, now)  # after the ACK
 
 
 def _request_capabilities(stub: Autopilot, lk: LinkState, a: list[float], now: float) -> Result:

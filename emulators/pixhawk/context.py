@@ -12,6 +12,7 @@ from pymavlink.dialects.v20 import common as mavlink
 
 from emulators.pixhawk.control import PositionController, Setpoint
 from emulators.pixhawk.failures import FailureHost
+from emulators.pixhawk.framing import Fields
 from emulators.pixhawk.linkstate import Counters, LinkState
 
 Message = mavlink.MAVLink_message
@@ -45,6 +46,8 @@ class Autopilot(FailureHost, Protocol):
     def send_heartbeat(self, now: float, only: LinkState | None = None) -> None: ...
 
     def handle(self, lk: LinkState, m: Message, now: float) -> None: ...
+
+    def send_fields(self, lk: LinkState, fields: Fields, now: float) -> None: ...
 
     def send_message(self, lk: LinkState, msg_id: int, now: float) -> bool: ...
 

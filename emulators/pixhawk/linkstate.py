@@ -4,7 +4,6 @@ harness reads. Below the stub and its helpers, so all of them can name these typ
 from __future__ import annotations
 
 from collections import Counter
-from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from pymavlink.dialects.v20 import common as mavlink
@@ -45,20 +44,6 @@ class LinkState:
         self.intervals: dict[int, float] = {k: 1.0 / v for k, v in rates_hz.items()}
         self.next_due: dict[int, float] = {k: now for k in rates_hz}
         self.tx_counts: Counter = Counter()
-        self._refilled: dict[str, mavlink.MAVLink_message] = {}
-
-    def refill(self, encode: Callable[..., mavlink.MAVLink_message],
-               *values: object) -> mavlink.MAVLink_message:
-        """`encode(*values)` (one of the encoder's `*_encode` methods: the message's fields in
-        the order of its `fieldnames`), as the link's one object of that message refilled rather
-        than a new one: a stream's message is packed as soon as it is built and never kept, and
-        a new object for every tick costs a third of packing it. Whoever keeps one copies it."""
-        msg = self._refilled.get(encode.__name__)
-        if msg is None:
-            msg = self._refilled[encode.__name__] = encode(*values)
-        else:
-            msg.__dict__.update(zip(msg.fieldnames, values, strict=False))  # defaults stay
-        return msg
 
     def transmit(self, data: bytes, now: float) -> None:
         """Bytes to the wire, through the filter if there is one."""

@@ -1,4 +1,6 @@
 """Telemetry the stub streams, one builder per message id, and PX4's default rates per link.
+A builder returns the message's type and fields (`framing.Fields`), which the stub frames at
+once (`PixhawkStub.send_fields`).
 
 Rates follow PX4's `onboard` profile on the companion link (attitude at 100 Hz, the navigator
 levels its scans with it) and a lighter `normal` one on the ground-station link. Both are changed
@@ -15,6 +17,7 @@ from pymavlink.dialects.v20 import common as mavlink
 from emulators import compiled
 from emulators.pixhawk.context import Autopilot
 from emulators.pixhawk.frames import euler_to_quat
+from emulators.pixhawk.framing import Fields
 from emulators.pixhawk.linkstate import LinkState
 from emulators.pixhawk.vehicle import G
 
@@ -57,28 +60,28 @@ PX4_VERSION = (1 << 24) | (14 << 16) | (0 << 8) | M.FIRMWARE_VERSION_TYPE_OFFICI
 HIGHRES_ALL = 0x1FFF
 HIGHRES_GYRO = 0x38
 
-Builder = Callable[[Autopilot, LinkState, float], mavlink.MAVLink_message | None]
+Builder = Callable[[Autopilot, LinkState, float], Fields | None]
 
 
-def attitude(stub: Autopilot, lk: LinkState, now: float) -> mavlink.MAVLink_message:
+def attitude(stub: Autopilot, lk: LinkState, now: float) -> Fields:
     roll, pitch, yaw, rates = stub.reported_attitude(now)
-    return lk.refill(lk.mav.attitude_encode, stub.boot_ms(now), roll, pitch, yaw, *rates)
+    return Fields(M.MAVLink_attitude_message, (stub.boot_ms(now), roll, pitch, yaw, *rates))
 
 
-def attitude_quaternion(stub: Autopilot, lk: LinkState, now: float) -> mavlink.MAVLink_message:
+def attitude_quaternion(stub: Autopilot, lk: LinkState, now: float) -> Fields:
     roll, pitch, yaw, rates = stub.reported_attitude(now)
-    return lk.refill(lk.mav.attitude_quaternion_encode, stub.boot_ms(now),
-                     *euler_to_quat(roll, pitch, yaw), *rates, [0.0, 0.0, 0.0, 0.0])
+    return Fields(M.MAVLink_attitude_quaternion_message,
+                  (stub.boot_ms(now), *euler_to_quat(roll, pitch, yaw), *rates, (0.0, 0.0, 0.0, 0.0)))
 
 
-def local_position_ned(stub: Autopilot, lk: LinkState, now: float) -> mavlink.MAVLink_message | None:
+def local_position_ned(stub: Autopilot, lk: LinkState, now: float) -> Fields | None:
     if not stub.estimator.position_valid(now):
         return None  # EKF2 publishes no valid local position: PX4 stops the stream's content
     p, v = stub.estimated_state()  # estimated_position() on plain floats, bit for bit
-    return lk.refill(lk.mav.local_position_ned_encode, stub.boot_ms(now), *p, *v)
+    return Fields(M.MAVLink_local_position_ned_message, (stub.boot_ms(now), *p, *v))
 
 
-def sys_status(stub: Autopilot, lk: LinkState, now: float) -> mavlink.MAVLink_message:
+def sys_status(stub: Autopilot, lk: LinkState, now: float) -> Fields:
     present = (GYRO if stub.has_gyro else 0) | ACCEL | MAG | BARO | MOTORS | AHRS | PREARM
     if stub.params["EKF2_EV_CTRL"] & 3:
         present |= VISION
@@ -92,42 +95,43 @@ def sys_status(stub: Autopilot, lk: LinkState, now: float) -> mavlink.MAVLink_me
         health &= ~PREARM
     if stub.failures.get("motor") is not None:
         health &= ~MOTORS
-    return lk.mav.sys_status_encode(present, present, health, 250, 16200, -1, 87, 0,
-                                    stub.counters.bad_frames & 0xFFFF, 0, 0, 0, 0)
+    return Fields(M.MAVLink_sys_status_message, (present, present, health, 250, 16200, -1, 87, 0,
+                                                 stub.counters.bad_frames & 0xFFFF, 0, 0, 0, 0))
 
 
-def extended_sys_state(stub: Autopilot, lk: LinkState, now: float) -> mavlink.MAVLink_message:
-    return lk.mav.extended_sys_state_encode(M.MAV_VTOL_STATE_UNDEFINED, stub.landed_state())
+def extended_sys_state(stub: Autopilot, lk: LinkState, now: float) -> Fields:
+    return Fields(M.MAVLink_extended_sys_state_message,
+                  (M.MAV_VTOL_STATE_UNDEFINED, stub.landed_state()))
 
 
-def highres_imu(stub: Autopilot, lk: LinkState, now: float) -> mavlink.MAVLink_message:
+def highres_imu(stub: Autopilot, lk: LinkState, now: float) -> Fields:
     acc, gyro = stub.reported_imu(now)
     fields = HIGHRES_ALL if stub.has_gyro else HIGHRES_ALL & ~HIGHRES_GYRO
-    return lk.refill(lk.mav.highres_imu_encode, int(now * 1e6), *acc, *gyro, 0.21, 0.0, 0.42,
-                     1013.25, 0.0, 0.0, 25.0, fields)
+    return Fields(M.MAVLink_highres_imu_message, (int(now * 1e6), *acc, *gyro, 0.21, 0.0, 0.42,
+                                                  1013.25, 0.0, 0.0, 25.0, fields))
 
 
-def home_position(stub: Autopilot, lk: LinkState, now: float) -> mavlink.MAVLink_message | None:
+def home_position(stub: Autopilot, lk: LinkState, now: float) -> Fields | None:
     if stub.home is None:
         return None
     x, y, z = stub.home[:3]
-    return lk.mav.home_position_encode(0, 0, 0, float(x), float(y), float(z),
-                                       list(euler_to_quat(0.0, 0.0, float(stub.home[3]))),
-                                       0.0, 0.0, 0.0, int(now * 1e6))
+    return Fields(M.MAVLink_home_position_message,
+                  (0, 0, 0, float(x), float(y), float(z),
+                   tuple(euler_to_quat(0.0, 0.0, float(stub.home[3]))), 0.0, 0.0, 0.0, int(now * 1e6)))
 
 
-def system_time(stub: Autopilot, lk: LinkState, now: float) -> mavlink.MAVLink_message:
-    return lk.mav.system_time_encode(0, stub.boot_ms(now))  # no GPS: Unix time unknown
+def system_time(stub: Autopilot, lk: LinkState, now: float) -> Fields:
+    return Fields(M.MAVLink_system_time_message, (0, stub.boot_ms(now)))  # no GPS: Unix time unknown
 
 
-def autopilot_version(stub: Autopilot, lk: LinkState, now: float) -> mavlink.MAVLink_message:
-    return lk.mav.autopilot_version_encode(PX4_CAPABILITIES, PX4_VERSION, 0, 0, 0,
-                                           [0] * 8, [0] * 8, [0] * 8, 0x26AC, 0x0032,
-                                           0x1234_5678_9ABC_0001, [0] * 18)
+def autopilot_version(stub: Autopilot, lk: LinkState, now: float) -> Fields:
+    return Fields(M.MAVLink_autopilot_version_message,
+                  (PX4_CAPABILITIES, PX4_VERSION, 0, 0, 0, (0,) * 8, (0,) * 8, (0,) * 8, 0x26AC,
+                   0x0032, 0x1234_5678_9ABC_0001, (0,) * 18))
 
 
-def heartbeat(stub: Autopilot, lk: LinkState, now: float) -> mavlink.MAVLink_message:
-    return stub.heartbeat_message(lk)
+def heartbeat(stub: Autopilot, lk: LinkState, now: float) -> Fields:
+    return Fields.of(stub.heartbeat_message(lk))
 
 
 BUILDERS: dict[int, Builder] = {

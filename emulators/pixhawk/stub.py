@@ -47,6 +47,7 @@ from emulators.pixhawk.frames import (  # noqa: E402
     enu_to_ned,
     yaw_enu_to_ned,
 )
+from emulators.pixhawk.framing import Fields, framer  # noqa: E402
 from emulators.pixhawk.links import Link, LinkFilter, Tap, make_link  # noqa: E402
 from emulators.pixhawk.linkstate import COMPID, SYSID, Counters, LinkState  # noqa: E402
 from emulators.pixhawk.params import ParamTable, encode_value  # noqa: E402
@@ -202,15 +203,31 @@ class PixhawkStub(LoopDevice):
         lk.tx_counts[msg.get_msgId()] += 1
         lk.transmit(bytes(buf), now)
 
+    def send_fields(self, lk: LinkState, fields: Fields, now: float) -> None:
+        """`send` of a message given as its fields, framed without building it (framing.py)."""
+        if lk.mav.signing.sign_outgoing:
+            self.send(lk, fields.message(), now)
+            return
+        if self.failures.mavlink_off:
+            return
+        mav = lk.mav
+        try:
+            buf = framer(fields.cls).frame(mav.seq, mav.srcSystem, mav.srcComponent, fields.values)
+        except Exception:  # noqa: BLE001 - a bad field must not stop the autopilot
+            return
+        mav.seq = (mav.seq + 1) % 256
+        lk.tx_counts[fields.cls.id] += 1
+        lk.transmit(buf, now)
+
     def send_message(self, lk: LinkState, msg_id: int, now: float) -> bool:
         """Build and send one message by id (a stream tick or REQUEST_MESSAGE)."""
         builder = streams.BUILDERS.get(msg_id)
         if builder is None:
             return False
-        msg = builder(self, lk, now)
-        if msg is None:
+        fields = builder(self, lk, now)
+        if fields is None:
             return False
-        self.send(lk, msg, now)
+        self.send_fields(lk, fields, now)
         return True
 
     def heartbeat_message(self, lk: LinkState) -> mavlink.MAVLink_message:

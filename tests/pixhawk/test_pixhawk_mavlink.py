@@ -431,10 +431,10 @@ def test_a_stub_without_a_gyro_says_so():
 
     for has_gyro in (True, False):
         stub = PixhawkStub(companion=None, gcs=None, has_gyro=has_gyro)
-        lk = LinkState(None, "companion", {}, 0.0)  # the builders use its encoder alone
-        status = S.sys_status(stub, lk, 0.0)
-        imu = S.highres_imu(stub, lk, 0.0)
-        att = S.attitude(stub, lk, 0.0)
+        lk = LinkState(None, "companion", {}, 0.0)  # the builders read the stub alone
+        status = S.sys_status(stub, lk, 0.0).message()
+        imu = S.highres_imu(stub, lk, 0.0).message()
+        att = S.attitude(stub, lk, 0.0).message()
         gyro_bit = M.MAV_SYS_STATUS_SENSOR_3D_GYRO
         for field in ("onboard_control_sensors_present", "onboard_control_sensors_enabled",
                       "onboard_control_sensors_health"):
