@@ -2,8 +2,10 @@
 kept busy (busy processes with random short sleeps, started and stopped by the test) gives the
 same bytes each way on every link, and the same trajectories; also through a gap in the
 horizontal scans, where time holds until the navigator has settled instead of until it answers;
-and through malformed scans, whose telemetry at a scan's own instant once raced the scan (two
-flights out of six differed under load before the scanner's port was written last)."""
+through malformed scans, whose telemetry at a scan's own instant once raced the scan (two
+flights out of six differed under load before the scanner's port was written last); and through
+the vertical scanner unplugged, which orthonav once reopened on its wall clock, wherever the
+harness had got to (one flight of six differed under load; now it reopens at a frame)."""
 
 import sys
 from pathlib import Path
@@ -19,7 +21,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "tools"))
 from load import Load  # noqa: E402
 
 DATA = Path(__file__).parent / "data"
-RUNS = {"hop": 4, "hop_gap": 2, "fault_malformed_scan": 2}
+RUNS = {"hop": 4, "hop_gap": 2, "fault_malformed_scan": 2, "fault_vertical_disconnect": 2}
 
 pytestmark = [
     pytest.mark.e2e,

@@ -134,18 +134,11 @@ impl Lidar {
     }
 
     /// Retries, reopening and silence detection; `boot_time_s` is the autopilot's newest clock.
-    pub fn tick(&mut self, now: Instant, boot_time_s: Option<f64>) {
+    /// With `frame_paced` a closed device waits for `reopen_now` instead of the wall clock.
+    pub fn tick(&mut self, now: Instant, boot_time_s: Option<f64>, frame_paced: bool) {
         self.boot_now = boot_time_s;
         match self.state {
-            State::Closed(at) if now >= at => match Port::open(&self.path, 115_200) {
-                Ok(p) => {
-                    note!("{}: opened {}", self.name, self.path);
-                    self.epoch += 1;
-                    self.port = Some(p);
-                    self.begin_handshake(now);
-                }
-                Err(_) => self.state = State::Closed(now + REOPEN_PERIOD),
-            },
+            State::Closed(at) if !frame_paced && now >= at => self.try_open(now),
             State::Stopping(at) | State::Parameters(at) if now - at > STEP_TIMEOUT => {
                 note!(
                     "{}: no answer to the handshake: starting it again",
@@ -158,6 +151,28 @@ impl Lidar {
                 self.begin_handshake(now);
             }
             _ => {}
+        }
+    }
+
+    /// Reopen a closed device now, whatever the wall clock says. The vertical scanner lost
+    /// while the horizontal one streams is retried at each horizontal frame, before its
+    /// answer: a lockstep harness then sees the reopen and the handshake at that frame's
+    /// instant, where a wall-clock retry lands wherever the harness has got to.
+    pub fn reopen_now(&mut self, now: Instant) {
+        if matches!(self.state, State::Closed(_)) {
+            self.try_open(now);
+        }
+    }
+
+    fn try_open(&mut self, now: Instant) {
+        match Port::open(&self.path, 115_200) {
+            Ok(p) => {
+                note!("{}: opened {}", self.name, self.path);
+                self.epoch += 1;
+                self.port = Some(p);
+                self.begin_handshake(now);
+            }
+            Err(_) => self.state = State::Closed(now + REOPEN_PERIOD),
         }
     }
 

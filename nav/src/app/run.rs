@@ -223,8 +223,11 @@ impl Navigator {
     /// Reconnection and command pacing on the wall clock.
     fn tick_links(&mut self) {
         let now = Instant::now();
-        self.lidar_h.tick(now, self.autopilot.input.boot_time_s);
-        self.lidar_v.tick(now, self.autopilot.input.boot_time_s);
+        let boot = self.autopilot.input.boot_time_s;
+        // While the horizontal scanner streams, its frames pace the vertical one's reopening.
+        let frame_paced = self.lidar_h.streaming();
+        self.lidar_h.tick(now, boot, false);
+        self.lidar_v.tick(now, boot, frame_paced);
         self.autopilot.tick(now);
     }
 

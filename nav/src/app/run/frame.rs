@@ -62,6 +62,8 @@ impl Navigator {
             Some(o) => act(&mut self.autopilot, t, o),
             None => Ok(()),
         });
+        // A lost vertical scanner is retried here, before the answer (`Lidar::reopen_now`).
+        self.lidar_v.reopen_now(Instant::now());
         // The trajectory line goes first: once a lockstep harness has the estimate, the file
         // already holds it.
         self.write_trajectory(t, &flown.belief)?;
