@@ -118,15 +118,6 @@ fn pass(
     (ne, n_used, swrr / sw.max(1e-12))
 }
 
-/// How many of `points` lie on `surfaces` within `gate` at rotation `th` and translation `t`.
-fn on_surfaces(points: &Surfaces, surfaces: &Surfaces, th: f64, t: [f64; 2], gate: f64) -> usize {
-    let on = |q: [f64; 2]| {
-        let x = rot(th, q);
-        surfaces.nearest([x[0] + t[0], x[1] + t[1]], gate).is_some()
-    };
-    points.iter().filter(|&(q, _)| on(q)).count()
-}
-
 /// The rotation (about the vehicle) and translation that put `points` (this frame's, map
 /// orientation, relative to its vehicle, with their surfaces' normals) on `surfaces` (the
 /// reference's), from no rotation and translation `t0`. The translation is held to `t0`
@@ -171,8 +162,8 @@ pub fn align_on_surfaces(
     let (h, paired, var_r) = last?;
     let sigma = solve3(&h, [1.0, 0.0, 0.0]).map_or(f64::INFINITY, |c| (c[0] * var_r).sqrt());
     let gate = p.gates[p.gates.len() - 1];
-    let gained = on_surfaces(points, surfaces, th, t, gate) as f64
-        - on_surfaces(points, surfaces, 0.0, t0, gate) as f64;
+    let gained = surfaces.count_on(points, th, t, gate) as f64
+        - surfaces.count_on(points, 0.0, t0, gate) as f64;
     Some(Alignment {
         turn: th,
         shift_per_turn: shift_per_turn(&h),

@@ -168,12 +168,7 @@ pub fn refine_on_surfaces(
         }
     }
     let last = p.gates[p.gates.len() - 1];
-    let on = |t: [f64; 2]| {
-        points
-            .iter()
-            .filter(|(q, _)| surfaces.nearest([q[0] + t[0], q[1] + t[1]], last).is_some())
-            .count()
-    };
+    let on = |t: [f64; 2]| surfaces.count_on(points, 0.0, t, last);
     // A refinement must put clearly more of the scan on the reference's surfaces than its
     // start: in a plain corridor the feature solution is right, and the points would only move
     // it along the axis by their noise.

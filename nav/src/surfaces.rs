@@ -130,6 +130,17 @@ impl Surfaces {
         self.cells.is_empty()
     }
 
+    /// How many of `points` (another scan's, relative to its vehicle), turned by `th` about
+    /// that vehicle and moved by `t`, lie within `gate` of a point kept here: how much of that
+    /// scan a pose puts on these surfaces.
+    pub fn count_on(&self, points: &Surfaces, th: f64, t: [f64; 2], gate: f64) -> usize {
+        let on = |q: [f64; 2]| {
+            let x = rot(th, q);
+            self.nearest([x[0] + t[0], x[1] + t[1]], gate).is_some()
+        };
+        points.iter().filter(|&(q, _)| on(q)).count()
+    }
+
     /// The point nearest to `x` within `gate`: its squared distance, the point, its normal.
     pub fn nearest(&self, x: [f64; 2], gate: f64) -> Option<(f64, [f64; 2], [f64; 2])> {
         let (col, row) = cell_of(x);

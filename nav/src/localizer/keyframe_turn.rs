@@ -16,7 +16,8 @@ impl Localizer {
         if !wanted || self.gyro_rate(att).is_some() {
             return psi;
         }
-        self.heading_var = self.heading.belief_sigma().powi(2);
+        let grid_var = self.heading.belief_sigma().powi(2);
+        self.heading_var = grid_var;
         let r = &self.reference;
         if !r.valid || r.surfaces.is_empty() {
             return psi;
@@ -41,7 +42,6 @@ impl Localizer {
         self.aligned_share = a.paired as f64 / self.cur_surfaces.len().max(1) as f64;
         // A Kalman update of the heading: step 4's (the belief's spread) against the
         // reference's carried on by the alignment.
-        let grid_var = self.heading.belief_sigma().powi(2);
         let sigma = a.sigma.max(c.keyframe_turn_sigma_deg.to_radians());
         let chain_var = r.heading_var + sigma * sigma;
         let w = grid_var / (grid_var + chain_var);
