@@ -88,6 +88,22 @@ class Hold:
     poll_s: float = IDLE_WAKE_S
     on_timeout: Callable[[], None] | None = None
 
+    def joined(self, other: Hold) -> Hold:
+        """One hold for two asked at one instant (a scan written, a port unplugged): released
+        once both are. Both conditions are looked at every time, since one may act once met."""
+        def released() -> bool:
+            a, b = self.released(), other.released()
+            return a and b
+
+        def on_timeout() -> None:
+            for h in (self, other):
+                if h.on_timeout is not None:
+                    h.on_timeout()
+
+        return Hold(released, max(self.timeout_s, other.timeout_s),
+                    max(self.deadline, other.deadline), f"{self.label}; {other.label}",
+                    min(self.poll_s, other.poll_s), on_timeout)
+
 
 @dataclass
 class LoopStats:
@@ -179,10 +195,12 @@ class EventLoop:
     def hold(self, released: Callable[[], bool], timeout_s: float, label: str = "",
              poll_s: float = IDLE_WAKE_S, on_timeout: Callable[[], None] | None = None) -> None:
         """Lockstep only: freeze simulated time until `released()` (checked as bytes arrive, and
-        every `poll_s` of wall time); `on_timeout()` when it ends as a stall instead."""
+        every `poll_s` of wall time); `on_timeout()` when it ends as a stall instead. A hold
+        asked while one stands joins it: time moves once both are released."""
         if self.mode != "lockstep":
             return
-        self._hold = Hold(released, timeout_s, self._wall() + timeout_s, label, poll_s, on_timeout)
+        hold = Hold(released, timeout_s, self._wall() + timeout_s, label, poll_s, on_timeout)
+        self._hold = hold if self._hold is None else self._hold.joined(hold)
         self.stats.holds += 1
 
     @property
@@ -286,6 +304,13 @@ class EventLoop:
             if entry is not None and events:
                 entry[1].on_ready(key.fd, events, t_io)
 
+        if self._hold is not None and deferred:
+            # A client that opened its port before writing what releases the hold (a scanner
+            # opened again, then the answer to a scan) is seen at this hold, not at whichever
+            # iteration looked next: the hold may depend on it (a handshake to wait for).
+            for d in self._devices:
+                if id(d) not in listening:
+                    d.poll_connection(t_io)
         if self._hold is not None and self._hold.released():
             self._hold = None
         if self._hold is not None and self.read_only_while_held:

@@ -12,6 +12,9 @@ Why each piece is here (measured on Linux, see docs/SCIP.md section 7.3):
 - with an `OutputBatch` (the lockstep rig sets one), what an unpaced port is given while its
   queue is empty waits for the end of the loop's iteration and goes out in one write: the same
   bytes in the same order at the same simulated instants, in fewer system calls.
+- closing the master hangs the client's end up and discards what it has not read, so with
+  `defer_unplug` (the lockstep rig sets it) an unplug drops the link and all later output at
+  once but closes the master only when told, once the client has read the rest;
 - with an `Emitter` (the realtime rig sets one), output is handed over with its simulated time
   and written by the emitter's thread at that instant's wall time (emulators/emitter.py): the
   loop runs ahead, so a scan leaves on its period however long the loop took to make it.
@@ -96,6 +99,8 @@ class PtyPort:
         self.tx_bytes = 0
         self.rx_bytes = 0
         self.connects = 0
+        self.plugs = 0  # ptys this port has had: more than one after a replug
+        self.connects_this_plug = 0  # clients that opened the current pty
         self.connected = False
         self._queue: deque[bytes] = deque()
         self._queued = 0
@@ -109,6 +114,12 @@ class PtyPort:
         self._poller: select.poll | None = None
         self._poller_fd: int | None = None
         self.slave_path = ""
+        # Lockstep: set by the harness, `unplug` leaves the master open and hands the port to it;
+        # it calls `finish_unplug` once the client has read every byte written before. A pty's
+        # hang-up discards what its client has not read yet, so closing at once would race the
+        # client's reading of the last bytes (a scan written at the unplug's instant).
+        self.defer_unplug: Callable[[PtyPort, float], None] | None = None
+        self.unplugging = False
         self._open_pty()
 
     # --- lifecycle -------------------------------------------------------------------------
@@ -123,6 +134,8 @@ class PtyPort:
         os.set_blocking(master, False)
         self._master = master
         self.connected = False
+        self.plugs += 1
+        self.connects_this_plug = 0
         if self.link is not None:
             self._point_link()
 
@@ -147,7 +160,8 @@ class PtyPort:
 
     @property
     def is_open(self) -> bool:
-        return self._master is not None
+        """Whether the device is plugged in (an unplugged one may still be closing)."""
+        return self._master is not None and not self.unplugging
 
     @property
     def master_fd(self) -> int | None:
@@ -165,20 +179,41 @@ class PtyPort:
             self._poller = self._poller_fd = None
         self._drop_queue()
         self.connected = False
+        self.unplugging = False
+        self._unlink()
+
+    def _unlink(self) -> None:
         if self.link is not None:
             with contextlib.suppress(FileNotFoundError):
                 if os.readlink(self.link) == self.slave_path:
                     self.link.unlink()
 
     def unplug(self, now: float) -> None:
-        """Like pulling the USB cable: the device node and the link disappear."""
+        """Like pulling the USB cable: the device node and the link disappear. With
+        `defer_unplug` set and a client connected, what was written so far goes out, nothing
+        more is written or read, the link goes, and the master closes at `finish_unplug`."""
         was = self.connected
-        self.close()
+        if self.defer_unplug is None or not was or self._master is None:
+            self.close()
+        else:
+            self.flush_pending()
+            self._drop_queue()
+            self.connected = False  # writes are dropped and nothing is read from here on
+            self.unplugging = True
+            self._unlink()
         if was and self.on_disconnect is not None:
             self.on_disconnect(now)
+        if self.unplugging and self.defer_unplug is not None:
+            self.defer_unplug(self, now)
+
+    def finish_unplug(self) -> None:
+        """Close the master of a port `unplug` left closing (the client sees its hang-up)."""
+        if self.unplugging:
+            self.close()
 
     def replug(self) -> None:
         """Re-enumeration: a new pty appears at the same stable link."""
+        self.finish_unplug()
         if self._master is None:
             self._open_pty()
 
@@ -192,7 +227,7 @@ class PtyPort:
 
     def poll_connection(self, now: float) -> None:
         """Check POLLHUP on the master and report a client arriving or leaving."""
-        if self._master is None:
+        if self._master is None or self.unplugging:
             return
         p = self._poller
         if p is None or self._poller_fd != self._master:
@@ -208,6 +243,7 @@ class PtyPort:
             # the port connected, or its reply is dropped as "no client".
             self.connected = True
             self.connects += 1
+            self.connects_this_plug += 1
             if self.on_connect is not None:
                 self.on_connect(now)
         if hung_up and revents & select.POLLIN:

@@ -69,7 +69,10 @@ def scanner_pair(loop: EventLoop, clock: SimClock, link_dir: Path, h: ScannerSpe
 class DeviceGate:
     """Whether the navigator has its devices running: both streams and the autopilot link. A
     navigator that has not opened the vertical scanner within VERTICAL_GRACE_S of wall time is
-    taken not to use it (only its start then depends on this machine's speed)."""
+    taken not to use it (only its start then depends on this machine's speed). A vertical
+    scanner back after an unplug is waited for only once the navigator has opened it again:
+    it may reopen it at a horizontal frame (orthonav does), which cannot come while time holds;
+    the horizontal one is waited for until it streams again."""
 
     def __init__(self, loop: EventLoop, lidar_h: ScipDevice, lidar_v: ScipDevice, stub: PixhawkStub,
                  timeout_s: float, wall: Callable[[], float] = time.monotonic) -> None:
@@ -79,19 +82,21 @@ class DeviceGate:
         self._wall = wall
         self._wall0: float | None = None
 
-    def _scanner_ready(self, dev: ScipDevice, required: bool) -> bool:
+    def _scanner_ready(self, dev: ScipDevice, required: bool, awaits_reopen: bool) -> bool:
         if dev.streaming or not dev.port.is_open:
             return True  # streaming, or unplugged by a fault (its time must run)
         if dev.error_code is not None or dev.stalled_until > dev.clock.now:
             return True  # a fault keeps it from streaming; holding time would never end it
+        if dev.port.plugs > 1 and dev.port.connects_this_plug == 0:
+            return not awaits_reopen  # back after an unplug, not opened again yet
         return not required and dev.port.connects == 0
 
     def ready(self) -> bool:
         if self._wall0 is None:
             self._wall0 = self._wall()
         v_required = self._wall() - self._wall0 < VERTICAL_GRACE_S
-        return (self._scanner_ready(self.lidar_h, True)
-                and self._scanner_ready(self.lidar_v, v_required)
+        return (self._scanner_ready(self.lidar_h, True, True)
+                and self._scanner_ready(self.lidar_v, v_required, False)
                 and self.stub.links[0].link.port.connected)
 
     def hold_until_ready(self) -> None:
@@ -183,6 +188,44 @@ class GapHolds:
         except Unobservable as e:
             self.off = str(e)
             return True
+
+
+class Unplugs:
+    """Lockstep: a port a fault unplugs closes only once the navigator has read every byte
+    written to it before (`quiescence.NavigatorTree.delivered`), simulated time holding at the
+    unplug's instant meanwhile. A pty's hang-up discards what its client has not read, so a
+    close at once raced the navigator's reading of the last scan: a vertical scan written at
+    the unplug's instant was taken in or lost by how busy the machine was. Where the navigator
+    cannot be looked at, the port closes at once, as a real unplug would."""
+
+    def __init__(self, loop: EventLoop, ports: list[PtyPort], timeout_s: float) -> None:
+        self.loop, self.timeout_s = loop, timeout_s
+        self.tree: NavigatorTree | None = None
+        if loop.mode == "lockstep":
+            for port in ports:
+                port.defer_unplug = self._unplugged
+
+    def watch(self, tree: NavigatorTree | None) -> None:
+        self.tree = tree
+
+    def _unplugged(self, port: PtyPort, now: float) -> None:
+        if self.tree is None:
+            port.finish_unplug()
+            return
+        tree = self.tree
+
+        def read_all() -> bool:
+            if port.unplugging:
+                try:
+                    done = tree.delivered(port)
+                except Unobservable:
+                    done = True
+                if done:
+                    port.finish_unplug()
+            return not port.unplugging
+
+        self.loop.hold(read_all, self.timeout_s, f"{port.path} unplugged at t={now:.3f}s",
+                       poll_s=SETTLE_POLL_S, on_timeout=port.finish_unplug)
 
 
 def _alive(pid: int) -> bool:

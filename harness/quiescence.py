@@ -157,6 +157,20 @@ class NavigatorTree:
         finally:
             os.close(far)
 
+    def delivered(self, port: PtyPort) -> bool:
+        """The navigator's end of `port` has nothing left to read (or it holds that end no
+        more): every byte the harness wrote has reached it. Looked at on a port being unplugged,
+        whose master stays open for this."""
+        if port.master_fd is None:
+            return True
+        far = self._far_end(port.slave_path)
+        if far is None:
+            return True
+        try:
+            return _unread(far) == 0
+        finally:
+            os.close(far)
+
     def settled(self, ports: Sequence[PtyPort]) -> bool:
         """Asleep, every port drained, and still asleep without having run meanwhile."""
         before = self.asleep()

@@ -21,7 +21,7 @@ from emulators.pixhawk.vehicle import AirframeParams, Vehicle
 from emulators.pty import OutputBatch, PtyPort
 from emulators.scip.device import ScipDevice
 from harness import kernel
-from harness.devices import DeviceGate, GapHolds, ScannerSpec, scan_ranges, scanner_pair
+from harness.devices import DeviceGate, GapHolds, ScannerSpec, Unplugs, scan_ranges, scanner_pair
 from harness.faults import FaultSchedule, FaultTargets, ScannerTarget
 from harness.frames import vpe_to_map
 from harness.impair import ImpairedView
@@ -169,6 +169,7 @@ class Rig:
         # navigator has settled (added after the batch: its flush has written by then).
         self._gaps = GapHolds(self.loop, self.lidar_h, ptys, stall_timeout_s,
                               lambda t, text: self.rec.log(t, "harness", text), lambda: self._gate.ready())
+        self._unplugs = Unplugs(self.loop, ptys, stall_timeout_s)
         self.lidar_h_path, self.lidar_v_path = str(self.lidar_h.port.path), str(self.lidar_v.port.path)
         targets = FaultTargets(
             scanners={"lidar_h": ScannerTarget(self.lidar_h.faults, self.view_h),
@@ -263,9 +264,13 @@ class Rig:
         self._gaps.scan_held(now)
         n0, s0 = self._answers, self._setpoints
         # Lockstep: simulated time stands still until the navigator answers this scan with its
-        # estimate, and with a setpoint too once it has started sending them.
+        # estimate, and with a setpoint too once it has started sending them; and, if it opened
+        # a device again before answering (a scanner back after an unplug), until that device
+        # runs, so its whole handshake is taken in at this instant, however the navigator's
+        # commands interleave with its answer on this machine.
         self.loop.hold(
-            lambda: self._answers > n0 and (self._setpoints == 0 or self._setpoints > s0),
+            lambda: (self._answers > n0 and (self._setpoints == 0 or self._setpoints > s0)
+                     and self._gate.ready()),
             self.stall_timeout_s,
             f"scan {self._scan_count} at t={now:.3f}s",
         )
@@ -296,6 +301,7 @@ class Rig:
 
     def settle_with(self, tree: NavigatorTree | None, why_not: str = "") -> None:
         self._gaps.watch(tree, why_not)
+        self._unplugs.watch(tree)
 
     def answers(self) -> int:
         return self._answers

@@ -5,7 +5,12 @@ horizontal scans, where time holds until the navigator has settled instead of un
 through malformed scans, whose telemetry at a scan's own instant once raced the scan (two
 flights out of six differed under load before the scanner's port was written last); and through
 the vertical scanner unplugged, which orthonav once reopened on its wall clock, wherever the
-harness had got to (one flight of six differed under load; now it reopens at a frame)."""
+harness had got to (one flight of six differed under load; now it reopens at a frame), and
+whose scan written at the unplug's instant the navigator once read or lost by how busy the
+machine was (two flights of eight differed; now the port closes once the navigator has read
+it); and through the horizontal scanner unplugged. No run stalls: a stall is time moved on by
+the wall clock (the vertical scanner's return once held time 4 s for a reopen that waited for
+a frame)."""
 
 import sys
 from pathlib import Path
@@ -21,7 +26,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "tools"))
 from load import Load  # noqa: E402
 
 DATA = Path(__file__).parent / "data"
-RUNS = {"hop": 4, "hop_gap": 2, "fault_malformed_scan": 2, "fault_vertical_disconnect": 2}
+RUNS = {"hop": 4, "hop_gap": 2, "fault_malformed_scan": 2, "fault_vertical_disconnect": 2,
+        "fault_disconnect": 2}
 
 pytestmark = [
     pytest.mark.e2e,
@@ -43,6 +49,7 @@ def test_every_byte_is_the_same_in_every_run_under_load(tmp_path, name):
             res = run_scenario(_scenario(name),
                                RunOptions(out=tmp_path / f"run{i}", quiet=True))
             assert res.passed, res.summary()
+            assert res.metrics["stalls"] == 0, f"run {i}: {res.metrics['stalls']} lockstep stalls"
             runs.append((res, read_run(res.files["mcap"]).link_bytes()))
     first, first_bytes = runs[0]
     assert len(first_bytes) >= 6  # both scanners and the autopilot, each way

@@ -92,9 +92,10 @@ def test_a_client_arriving_is_taken_in_at_once_hold_or_not(tmp_path):
         b.run(1)
         assert b.port.connected and b.port.connects == 1
         os.close(b.client)
-        b.hold_until(lambda: False, iterations=5)
+        held = [True]
+        b.hold_until(lambda: not held[0], iterations=5)
         assert not b.port.connected
-        b.loop.hold(lambda: True, timeout_s=30.0)
+        held[0] = False  # the hold ends
         b.run(3)
         t = b.clock.now
         b.client = os.open(b.port.path, os.O_RDWR | os.O_NOCTTY)
