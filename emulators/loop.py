@@ -27,10 +27,11 @@ from dataclasses import dataclass, field
 from typing import Protocol
 
 from emulators.hangups import HangUps
+from emulators.hold import LOOK_S, Hold
 
 MODES = ("realtime", "accelerated", "lockstep")
 # While nothing is due, the loop still wakes this often (wall seconds) to poll pty hang-ups.
-IDLE_WAKE_S = 0.005
+IDLE_WAKE_S = LOOK_S
 
 
 class SimClock:
@@ -73,36 +74,6 @@ class LoopDevice:
 
     def poll_connection(self, now: float) -> None:
         pass
-
-
-@dataclass
-class Hold:
-    """Simulated time stands still until `released()` or the wall timeout (a stall)."""
-
-    released: Callable[[], bool]
-    timeout_s: float
-    deadline: float = 0.0
-    label: str = ""
-    # Wall seconds between looks at `released()` when no bytes arrive to prompt one: a hold
-    # released by something other than bytes (a navigator going quiet) wants a shorter one.
-    poll_s: float = IDLE_WAKE_S
-    on_timeout: Callable[[], None] | None = None
-
-    def joined(self, other: Hold) -> Hold:
-        """One hold for two asked at one instant (a scan written, a port unplugged): released
-        once both are. Both conditions are looked at every time, since one may act once met."""
-        def released() -> bool:
-            a, b = self.released(), other.released()
-            return a and b
-
-        def on_timeout() -> None:
-            for h in (self, other):
-                if h.on_timeout is not None:
-                    h.on_timeout()
-
-        return Hold(released, max(self.timeout_s, other.timeout_s),
-                    max(self.deadline, other.deadline), f"{self.label}; {other.label}",
-                    min(self.poll_s, other.poll_s), on_timeout)
 
 
 @dataclass

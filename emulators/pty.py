@@ -9,9 +9,10 @@ Why each piece is here (measured on Linux, see docs/SCIP.md section 7.3):
   drops whole writes beyond its limit and counts the bytes, and nothing is queued while no client
   is connected (stale scans must not reach the next client);
 - RS-232 links can be paced at a baud rate (10 bits per byte); USB CDC-ACM devices are not.
-- with an `OutputBatch` (the lockstep rig sets one), what an unpaced port is given while its
-  queue is empty waits for the end of the loop's iteration and goes out in one write: the same
-  bytes in the same order at the same simulated instants, in fewer system calls.
+- with an `OutputBatch` (emulators/batch.py; the lockstep rig sets one), what an unpaced port
+  is given while its queue is empty waits for the end of the loop's iteration and goes out in
+  one write: the same bytes in the same order at the same simulated instants, in fewer system
+  calls.
 - closing the master hangs the client's end up and discards what it has not read, so with
   `defer_unplug` (the lockstep rig sets it) an unplug drops the link and all later output at
   once but closes the master only when told, once the client has read the rest;
@@ -37,41 +38,11 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
+    from emulators.batch import OutputBatch
     from emulators.emitter import Emitter
 
 BITS_PER_BYTE = 10  # start bit, 8 data bits, stop bit
 PACED_BURST = 64  # bytes per burst on a paced link
-
-
-class OutputBatch:
-    """Ports with deferred output, flushed in the order they were first written to, except
-    `last`, flushed after every other. The event loop calls `flush` at the end of every
-    iteration (`EventLoop.add_flush`).
-
-    `last` is the port whose message completes a navigator's frame (the horizontal scanner): a
-    navigator takes in what the other links hold when that message is complete, so whatever
-    they were given in the same iteration (a telemetry message at the scan's own instant) must
-    be there before it, not raced against the navigator's reading of the scan."""
-
-    def __init__(self, last: PtyPort | None = None) -> None:
-        self._ports: list[PtyPort] = []
-        self.last = last
-
-    def add(self, port: PtyPort) -> None:
-        self._ports.append(port)
-
-    def flush(self) -> None:
-        if not self._ports:
-            return
-        ports, self._ports = self._ports, []
-        held = None
-        for port in ports:
-            if port is self.last:
-                held = port
-            else:
-                port.flush_pending()
-        if held is not None:
-            held.flush_pending()
 
 
 class PtyPort:

@@ -1,6 +1,6 @@
 """The devices every bench shares: the two scanners on their ptys, the gate that holds lockstep
-time while a navigator sets them up, and the holds that take in what it sends while the
-horizontal scanner is silent.
+time while a navigator sets them up, the holds that take in what it sends while the
+horizontal scanner is silent, and the hold before a port a fault unplugs closes.
 
 The vertical scanner is added to the loop before the horizontal one: at a shared instant its
 scan is written first, so when the navigator has a horizontal scan complete, everything older is

@@ -13,12 +13,13 @@ from pathlib import Path
 import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 
+from emulators.batch import OutputBatch
 from emulators.emitter import pace
 from emulators.loop import EventLoop, Periodic, SimClock
 from emulators.pixhawk.impairment import LinkImpairment
 from emulators.pixhawk.stub import PixhawkStub
 from emulators.pixhawk.vehicle import AirframeParams, Vehicle
-from emulators.pty import OutputBatch, PtyPort
+from emulators.pty import PtyPort
 from emulators.scip.device import ScipDevice
 from harness import kernel
 from harness.devices import DeviceGate, GapHolds, ScannerSpec, Unplugs, scan_ranges, scanner_pair

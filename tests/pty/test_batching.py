@@ -6,8 +6,9 @@ import time
 
 import serial
 
+from emulators.batch import OutputBatch
 from emulators.loop import EventLoop, LoopDevice, Periodic
-from emulators.pty import OutputBatch, PtyPort
+from emulators.pty import PtyPort
 
 
 def _wait(loop: EventLoop, cond, wall_s: float = 2.0) -> None:

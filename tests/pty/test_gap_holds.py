@@ -11,8 +11,9 @@ from dataclasses import dataclass
 
 from navigator_children import READER, SPINNER
 
+from emulators.batch import OutputBatch
 from emulators.loop import EventLoop, SimClock
-from emulators.pty import OutputBatch, PtyPort
+from emulators.pty import PtyPort
 from emulators.scip.device import ScipDevice
 from harness.devices import GapHolds
 from harness.quiescence import NavigatorTree
