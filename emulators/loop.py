@@ -19,7 +19,6 @@ last bytes leave standing (emulators/hangups.py), as its bytes are only read dur
 
 from __future__ import annotations
 
-import math
 import selectors
 import time
 from collections.abc import Callable, Iterable
@@ -28,6 +27,7 @@ from typing import Protocol
 
 from emulators.hangups import HangUps
 from emulators.hold import LOOK_S, Hold
+from emulators.instants import InstantBatch, Runner
 
 MODES = ("realtime", "accelerated", "lockstep")
 # While nothing is due, the loop still wakes this often (wall seconds) to poll pty hang-ups.
@@ -107,7 +107,7 @@ class EventLoop:
         self.lead_s = 0.0
         self._wall = wall
         self._devices: list[Device] = []
-        self._devices_changed = 0  # a batch that saw the list change ends (`_run_batch`)
+        self._devices_changed = 0  # a batch that saw the list change ends
         self._hold: Hold | None = None
         self._wall0 = wall()
         self._sim0 = self.clock.now
@@ -124,8 +124,7 @@ class EventLoop:
         self._flushes: list[Callable[[], None]] = []
         # Lockstep with reads only while held: hang-ups too (emulators/hangups.py).
         self._hangups = HangUps()
-        self._batch: tuple[frozenset[int], Callable[[], bool], frozenset[int],
-                           Callable[[float | None], None] | None] | None = None
+        self._batch: InstantBatch | None = None
 
     def add(self, device: Device) -> None:
         self._devices.append(device)
@@ -137,7 +136,9 @@ class EventLoop:
 
     def batch_while_alone(self, devices: Device | Iterable[Device],
                           unobserved: Callable[[], bool], steady: Iterable[Device] = (),
-                          ahead: Callable[[float | None], None] | None = None) -> None:
+                          ahead: Callable[[float | None], None] | None = None,
+                          runner: Runner | None = None,
+                          horizon: Callable[[], float] | None = None) -> None:
         """Lockstep: run the events of `devices` (the plant's fixed steps, the autopilot's
         streams, the truth sampler) one instant after another in one iteration while only they
         are due and `unobserved()` says nothing outside the loop would act on the instants in
@@ -154,10 +155,14 @@ class EventLoop:
         `ahead(horizon)` is called as a batch starts, with the earliest event of a device
         outside it (inf if none): nothing from outside acts on the members before then, so a
         member may compute its events up to it in advance; `ahead(None)` as the batch ends,
-        whatever ended it, so that nothing computed in advance outlives it."""
+        whatever ended it, so that nothing computed in advance outlives it.
+
+        `runner`, a member, takes a stretch of instants at which it alone is due in one call,
+        before `horizon()`: the simulated time up to which `unobserved()` stays true while
+        only members act (emulators/instants.py)."""
         members = (devices,) if not isinstance(devices, Iterable) else tuple(devices)
-        self._batch = (frozenset(map(id, members)), unobserved, frozenset(map(id, steady)),
-                       ahead)
+        self._batch = InstantBatch(frozenset(map(id, members)), unobserved,
+                                   frozenset(map(id, steady)), ahead, runner, horizon)
 
     def add_flush(self, flush: Callable[[], None]) -> None:
         """`flush()` runs at the end of every iteration, before the loop next waits."""
@@ -295,11 +300,17 @@ class EventLoop:
                 return
             self.stats.max_lag_s = max(self.stats.max_lag_s, (wall_sim - due) / self.speed)
         self.clock.now = max(self.clock.now, due)
-        self._dispatch()
+        self.dispatch()
         if self._batch is not None and self.mode == "lockstep":
-            self._run_batch(*self._batch)
+            self._batch.run(self, self._devices)
 
-    def _dispatch(self, devices: Iterable[Device] | None = None) -> None:
+    @property
+    def devices_version(self) -> int:
+        """Changes whenever a device is added or removed (a batch then ends)."""
+        return self._devices_changed
+
+    def dispatch(self, devices: Iterable[Device] | None = None) -> None:
+        """One instant: every device due at the clock's time advances, in the loop's order."""
         self.stats.events += 1
         for d in list(self._devices) if devices is None else devices:
             t = d.next_event_time()
@@ -308,42 +319,6 @@ class EventLoop:
                 # A device may ask to hold here (for example a scan was just written): the
                 # others' events at this same instant still run, in order, before time stands
                 # still.
-
-    def _run_batch(self, members: frozenset[int], unobserved: Callable[[], bool],
-                   steady: frozenset[int], ahead: Callable[[float | None], None] | None) -> None:
-        # The steady devices' earliest event, asked once; the rest (in the loop's order) at
-        # every instant. An instant the batch runs is before every steady event, so those
-        # devices have nothing due in it and its dispatch can pass them by.
-        t_steady = None
-        live, version = [], self._devices_changed
-        for d in self._devices:
-            if id(d) not in steady:
-                live.append(d)
-            elif (u := d.next_event_time()) is not None and (t_steady is None or u < t_steady):
-                t_steady = u
-        planned = ahead is None
-        try:
-            while self._hold is None and unobserved() and self._devices_changed == version:
-                t_member, t_other = None, t_steady
-                for d in live:
-                    u = d.next_event_time()
-                    if u is None:
-                        continue
-                    if id(d) in members:
-                        if t_member is None or u < t_member:
-                            t_member = u
-                    elif t_other is None or u < t_other:
-                        t_other = u
-                if t_member is None or (t_other is not None and t_other <= t_member):
-                    return  # nothing of ours is due, or someone else is: an iteration of its own
-                if not planned:  # once, as the first instant runs: up to the first other event
-                    ahead(math.inf if t_other is None else t_other)  # type: ignore[misc]
-                    planned = True
-                self.clock.now = max(self.clock.now, t_member)
-                self._dispatch(live)
-        finally:
-            if ahead is not None:
-                ahead(None)
 
     def run(self, until: float | None = None, stop: Callable[[], bool] | None = None) -> None:
         """Run until simulated time reaches `until`, or `stop()` is true."""

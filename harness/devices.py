@@ -9,6 +9,7 @@ there too.
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
@@ -99,6 +100,15 @@ class DeviceGate:
                 and self._scanner_ready(self.lidar_v, v_required, False)
                 and self.stub.links[0].link.port.connected)
 
+    def ready_until(self) -> float:
+        """A simulated time before which `ready()`, true now, stays true while no byte is read
+        and no scanner event runs: a scanner's stall, which counts as ready, may end."""
+        out = math.inf
+        for dev in (self.lidar_h, self.lidar_v):
+            if dev.stalled_until > dev.clock.now:
+                out = min(out, dev.stalled_until)
+        return out
+
     def hold_until_ready(self) -> None:
         """Lockstep: while the navigator sets up (or re-opens) a device, simulated time waits for
         it, so a run does not depend on how fast the navigator starts on this machine."""
@@ -151,6 +161,12 @@ class GapHolds:
     def silent(self, now: float) -> bool:
         return (self._last_scan is not None
                 and now - self._last_scan > SILENT_AFTER_INTERVALS * self._interval)
+
+    def silent_from(self) -> float:
+        """A simulated time before which `silent` stays false if no scan comes (a hair early)."""
+        if self._last_scan is None:
+            return math.inf
+        return self._last_scan + SILENT_AFTER_INTERVALS * self._interval - 1e-9
 
     def _after_iteration(self) -> None:
         tx = sum(p.tx_bytes for p in self.ports)

@@ -33,6 +33,7 @@ from harness.quiescence import NavigatorTree
 from harness.raycast import ScannerView
 from harness.record import ESTIMATE, EVENTS, FAULTS, SETPOINT, TRUTH, Recorder
 from harness.safety import crash_depth
+from harness.scanmap import ScanMap
 from harness.scenario import Scenario
 from harness.session import ESTIMATE_ONLY_DONE, End
 from harness.trajectory import Trajectory
@@ -46,8 +47,6 @@ CRASH_SINK_MPS = 1.5  # landing on the floor faster than this is a crash, slower
 # After the first contact the plant alone runs on this long (motors cut, as after a crash) to
 # measure how deep the vehicle's momentum carries it into what it hit.
 CRASH_SETTLE_S = 0.3
-# The reconstructed map keeps every n-th scan and every m-th beam (the picture, not the score).
-MAP_SCAN_EVERY, MAP_BEAM_EVERY = 8, 3
 
 
 def _seed(base: int, name: str) -> int:
@@ -92,8 +91,7 @@ class Rig:
         self._scans_owed = 0  # intact horizontal scans written: each owes one estimate
         self._commands = 0  # commands from the navigator that fly: mode, arming, take-off, land
         self._scan_count = 0
-        self._last_scan_xy: np.ndarray | None = None
-        self._map_points: list[np.ndarray] = []
+        self._map = ScanMap()
         self._closed = False
         self._scan_time: float | None = None
 
@@ -187,7 +185,10 @@ class Rig:
         # (see `_unobserved`); their bytes go out together before the next scan. The scanners
         # and the fault schedule are steady: they act on their own events and bytes read.
         self._mission_done_seen = False
-        self.loop.batch_while_alone((self.vehicle, self.stub, sampler), self._unobserved, steady=(self.lidar_h, self.lidar_v, self.faults), ahead=self.stub.ahead.plan)
+        self.loop.batch_while_alone((self.vehicle, self.stub, sampler), self._unobserved,
+                                    steady=(self.lidar_h, self.lidar_v, self.faults),
+                                    ahead=self.stub.ahead.plan, runner=self.vehicle,
+                                    horizon=self._unobserved_until)
         self.rec.floor_plan(0.0, sc.world.plan_boxes())
         self.emitter = pace(self.loop, self.paced_ports) if self._pace else None  # last: a thread
 
@@ -222,11 +223,7 @@ class Rig:
             self._answers += 1
             w = self.frame.map_to_world(np.array([x, y, z]))
             self.rec.pose(ESTIMATE, self.est_rows[-1][0], "world", tuple(w), (0.0, 0.0, float(self.frame.yaw_map_to_world(yaw))))
-            if self._last_scan_xy is not None:
-                c, s = math.cos(yaw), math.sin(yaw)
-                p = self._last_scan_xy
-                self._map_points.append(np.column_stack([x + c * p[:, 0] - s * p[:, 1], y + s * p[:, 0] + c * p[:, 1]]))
-                self._last_scan_xy = None
+            self._map.estimate(x, y, yaw)
         elif kind == "SET_POSITION_TARGET_LOCAL_NED":
             self._setpoints += 1
             self.rec.json(SETPOINT, now, {
@@ -255,10 +252,7 @@ class Rig:
             r, ang = got
             self.rec.laser_scan("/lidar_h/scan", now, "lidar_h", float(ang[0]), float(ang[-1]),
                                 np.where(np.isfinite(r), r, 0.0))
-            if self._scan_count % MAP_SCAN_EVERY == 0:
-                ok = np.isfinite(r)[::MAP_BEAM_EVERY]
-                rr, aa = r[::MAP_BEAM_EVERY][ok], ang[::MAP_BEAM_EVERY][ok]
-                self._last_scan_xy = np.column_stack([rr * np.cos(aa), rr * np.sin(aa)])
+            self._map.scan(self._scan_count, r, ang)
         if not dev.last_scan_intact:
             return  # corrupted or torn on purpose: a correct navigator drops it, nothing to wait for
         self._scans_owed = max(self._scans_owed, self._answers) + 1
@@ -335,6 +329,12 @@ class Rig:
         now = self.clock.now
         return self.ended(now) is None and self._gate.ready() and not self._gaps.silent(now)
 
+    def _unobserved_until(self) -> float:
+        """A simulated time before which `_unobserved()`, true now, stays true while only the
+        plant's planned steps run (no crash, no landing, no byte read): the time limit, the
+        scanner falling silent, a scanner's stall ending."""
+        return min(self.sc.time_limit_s, self._gaps.silent_from(), self._gate.ready_until())
+
     def navigator_connected(self) -> bool:
         return self._gate.navigator_connected()
 
@@ -352,7 +352,7 @@ class Rig:
         return f"{self.stub.mode_name():<14} {'armed' if self.stub.armed else 'disarmed'}{err}   "
 
     def scan_points(self) -> np.ndarray:
-        return np.vstack(self._map_points) if self._map_points else np.zeros((0, 2))
+        return self._map.points()
 
     def evidence(self) -> Evidence:
         dropped = {"lidar_h": self.lidar_h.port.dropped_bytes, "lidar_v": self.lidar_v.port.dropped_bytes}

@@ -245,6 +245,14 @@ class Vehicle(LoopDevice):
                 self.pre_step(self.state.t)
             self.step()
 
+    def run_before(self, limit: float) -> tuple[int, float]:
+        """`advance` at each planned step due before `limit`, in one call (a lockstep batch's
+        `Runner`, emulators/instants.py): (steps taken, the last one's time)."""
+        taken, last, ahead = 0, math.nan, self.ahead
+        while ahead is not None and (t := self.next_event_time()) < limit and ahead.take():
+            taken, last = taken + 1, t
+        return taken, last
+
     # --- dynamics ------------------------------------------------------------------------------
 
     def _thrust_fraction(self) -> float:

@@ -155,3 +155,57 @@ def test_a_batch_hands_its_horizon_ahead_once_and_forgets_it_at_its_end():
     calls.clear()
     loop.run_once()
     assert calls == [None]
+
+
+class _RunningSteps(_Steps):
+    """Steps that take stretches of themselves in one call (a `Runner`), except every 7th,
+    which only `advance` takes (as the plant's steps not computed ahead)."""
+
+    def __init__(self, dt: float, log: list) -> None:
+        super().__init__(dt, log)
+        self.runs: list[int] = []
+        self.last_run = 0.0  # the latest step taken by `run_before`
+
+    def run_before(self, limit: float) -> tuple[int, float]:
+        taken, last = 0, float("nan")
+        while (t := self.next_event_time()) < limit and (self.n + 1) % 7:
+            self.advance(t)
+            taken, last = taken + 1, t
+        if taken:
+            self.runs.append(taken)
+            self.last_run = last
+        return taken, last
+
+
+def _fly_runner(runner: bool, stop_at: float = 1.0) -> tuple[list, _RunningSteps, int]:
+    """The plant's steps and a stream batched, a tick outside; with `runner`, the steps take
+    their stretches alone in one call, before `stop_at`, where the guard closes the batch."""
+    log: list = []
+    loop = EventLoop(mode="lockstep")
+    steps = _RunningSteps(0.004, log)
+    stream = Periodic(0.0135, lambda t: log.append(("stream", t)))
+    loop.add(steps)
+    loop.add(stream)
+    loop.add(Periodic(0.05, lambda t: log.append(("tick", t))))
+    loop.batch_while_alone((steps, stream), lambda: loop.clock.now < stop_at,
+                           runner=steps if runner else None,
+                           horizon=(lambda: stop_at) if runner else None)
+    while loop.clock.now < 0.5:
+        loop.run_once()
+    return [e for e in log if e[1] < 0.5 - 1e-9], steps, loop.stats.events
+
+
+def test_a_runner_takes_its_stretches_in_one_call_and_the_same_instants():
+    plain, without, events = _fly_runner(False)
+    ran, steps, events_ran = _fly_runner(True)
+    assert ran == plain and not without.runs
+    assert max(steps.runs) >= 2  # stretches of several steps between the stream's and tick's events
+    assert events_ran == events  # each step taken still counts as an instant
+
+
+def test_a_runner_stops_before_the_horizon():
+    # Steps at 0.204, 0.208, 0.212 lie between the stream's events at 0.2025 and 0.216.
+    plain, _, _ = _fly_runner(False, stop_at=0.206)
+    ran, steps, _ = _fly_runner(True, stop_at=0.206)
+    assert ran == plain
+    assert steps.last_run == 51 * 0.004  # past the horizon, each instant is an iteration of its own
