@@ -1,7 +1,8 @@
 //! orthonav: the method of the paper as a library free of I/O, one module per step.
 //! The binary (`main.rs` and `app/`) wraps it with the serial devices and the command line.
 //!
-//! Dependencies point one way, in the order of the method: scan -> surfaces -> line_fit ->
+//! Dependencies point one way, in the order of the method (`distance` and `modop` below all):
+//! scan -> surfaces -> line_fit ->
 //! segmentation -> lines -> heading -> association -> odometry -> refine -> align -> localizer ->
 //! integrity -> control/reference -> flight.
 
@@ -10,6 +11,7 @@ pub mod association; // point and line association
 pub mod autopilot_input; // the autopilot's MAVLink messages, bytes in, status out
 pub mod config; // every tuning constant, paper defaults, TOML override
 pub mod control; // RPT outer loop
+pub mod distance; // distances compared with thresholds as `hypot` would, cheaper
 pub mod flight; // mission sequencing as a pure state machine
 pub mod heading; // rotation tracking on the alpha grid
 pub mod height; // height from the vertical scanner

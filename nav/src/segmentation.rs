@@ -3,6 +3,7 @@
 //! the ones with too few points or too short. Output: fitted lines in scan order.
 
 use crate::config::Config;
+use crate::distance;
 use crate::line_fit::{fit_line, Line};
 use crate::modop::paper_mod;
 use crate::scan::BeamPoint;
@@ -50,8 +51,8 @@ impl SegParams {
 
 /// Neighbours farther apart than a threshold that grows with range (beam spacing does) are a jump.
 pub fn is_jump(a: &BeamPoint, b: &BeamPoint, sp: &SegParams) -> bool {
-    let gap = (a.p[0] - b.p[0]).hypot(a.p[1] - b.p[1]);
-    gap > sp.jump_base + sp.jump_per_m * a.range.max(b.range)
+    let gap_max = sp.jump_base + sp.jump_per_m * a.range.max(b.range);
+    distance::gt(a.p[0] - b.p[0], a.p[1] - b.p[1], gap_max)
 }
 
 /// Split-and-merge over all clusters of `pts`; fitted lines go to `out` in scan order.

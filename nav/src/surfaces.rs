@@ -2,6 +2,7 @@
 //! nearest-neighbour search: what the points' turn (`heading/point_turn.rs`) and the surface
 //! refinement (`refine.rs`) align a scan against (beyond the paper).
 
+use crate::distance;
 use crate::scan::BeamPoint;
 
 /// Side of the cells the points are sorted into, metres.
@@ -79,27 +80,29 @@ impl Surfaces {
         self.map.extend(points.iter().map(|b| rot(psi, b.p)));
         prefix_sums(&self.map, &mut self.sums);
         let map = &self.map;
-        let dist = |a: [f64; 2], b: [f64; 2]| (a[0] - b[0]).hypot(a[1] - b[1]);
+        // Distances only compared with thresholds (`distance`: as `hypot` would, cheaper).
+        let within = |a: [f64; 2], b: [f64; 2], r: f64| distance::lt(a[0] - b[0], a[1] - b[1], r);
+        let beyond = |a: [f64; 2], b: [f64; 2], r: f64| distance::ge(a[0] - b[0], a[1] - b[1], r);
         // Each point's window: the points of its surface (no gap over SURFACE_GAP_M between
         // neighbours) within `radius`, both ends moving forward with the point.
         let (mut start, mut lo, mut hi) = (0, 0, 0);
         let mut last: Option<[f64; 2]> = None;
         for (i, &q) in map.iter().enumerate() {
-            if i > 0 && dist(map[i - 1], q) >= SURFACE_GAP_M {
+            if i > 0 && beyond(map[i - 1], q, SURFACE_GAP_M) {
                 start = i;
             }
             lo = lo.max(start);
-            while dist(map[lo], q) >= fit.radius {
+            while beyond(map[lo], q, fit.radius) {
                 lo += 1;
             }
             hi = hi.max(i);
             while hi + 1 < map.len()
-                && dist(map[hi + 1], map[hi]) < SURFACE_GAP_M
-                && dist(map[hi + 1], q) < fit.radius
+                && within(map[hi + 1], map[hi], SURFACE_GAP_M)
+                && within(map[hi + 1], q, fit.radius)
             {
                 hi += 1;
             }
-            if last.is_some_and(|l| dist(l, q) < fit.spacing) {
+            if last.is_some_and(|l| within(l, q, fit.spacing)) {
                 continue;
             }
             let Some((n, m)) = window_normal(&self.sums, (lo, i, hi), fit) else {
@@ -171,7 +174,7 @@ fn neighbour_normal(map: &[[f64; 2]], i: usize) -> Option<[f64; 2]> {
     let q = map[i];
     let near = |j: usize| {
         map.get(j)
-            .filter(|r| (r[0] - q[0]).hypot(r[1] - q[1]) < SURFACE_GAP_M)
+            .filter(|r| distance::lt(r[0] - q[0], r[1] - q[1], SURFACE_GAP_M))
             .copied()
     };
     let (a, b) = match (i.checked_sub(1).and_then(near), near(i + 1)) {
