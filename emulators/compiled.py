@@ -3,7 +3,8 @@
 `make` builds the library (`make kernels`, run by every target that flies). Each kernel computes
 what a numpy path beside its caller computes, bit for bit (tests compare them), at a fraction of
 the cost: ray casting (`harness/kernel.py`) and the beams' geometry (`harness/raycast.py`), a
-revolution's error codes (`emulators/scip/scan.py`), the plant's steps with the autopilot's
+revolution's error codes (`emulators/scip/scan.py`), a whole revolution from the vehicle's
+history to its codes in one call (`harness/raycast.py` `ScannerView.cast_revolution`), the plant's steps with the autopilot's
 outer loop (`emulators/pixhawk/ahead.py`) and the accelerometer's reading
 (`emulators/pixhawk/streams.py`). Without the library the numpy paths are used; `HIL_KERNEL=numpy` asks
 for them, and `HIL_KERNEL=require` makes a missing library an error instead (`make test` sets it,
@@ -18,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-ABI = 5
+ABI = 6
 LIBRARY = (Path(__file__).resolve().parent.parent / "kernels" / "target" / "release"
            / "libhil_kernels.so")
 _P = ctypes.c_void_p  # every array goes as its plain address (`ndarray.ctypes.data`)
@@ -49,6 +50,10 @@ def _load() -> ctypes.CDLL | None:
     lib.hil_beam_geometry.restype = None
     lib.hil_beam_geometry.argtypes = [_P, ctypes.c_size_t, _P, ctypes.c_size_t, _P,
                                       ctypes.c_double, _P, _P]
+    lib.hil_scan_revolution.restype = None
+    lib.hil_scan_revolution.argtypes = [_P, _P, ctypes.c_size_t, ctypes.c_double, _P, _P,
+                                        ctypes.c_size_t, ctypes.c_double, ctypes.c_double, _P, _P,
+                                        _P, _P]
     lib.hil_py_hypot.restype = ctypes.c_double
     lib.hil_py_hypot.argtypes = [ctypes.c_double, ctypes.c_double]
     lib.hil_plant_run.restype = ctypes.c_size_t
@@ -109,6 +114,35 @@ def beam_geometry(rows: np.ndarray, times: np.ndarray, beams: np.ndarray,
     LIB.hil_beam_geometry(h.ctypes.data, len(h), t.ctypes.data, n, b.ctypes.data, mount_z,
                           origins.ctypes.data, dirs.ctypes.data)
     return origins, dirs
+
+
+def _plain(a: np.ndarray, dtype: type, shape: tuple[int, ...]) -> bool:
+    """Whether `a` is a C-ordered array of `dtype` and `shape` (-1: any length), so that the
+    kernel may read or write it at its address."""
+    return (isinstance(a, np.ndarray) and a.dtype == dtype and a.flags.c_contiguous
+            and a.ndim == len(shape) and all(w in (-1, g) for w, g in zip(shape, a.shape, strict=True)))
+
+
+def scan_revolution(world: int, rows: np.ndarray, t0: float, offsets: np.ndarray,
+                    beams: np.ndarray, mount_z: float, max_range_m: float, model: ScanModel,
+                    normal: np.ndarray, dist: np.ndarray, inten: np.ndarray) -> None:
+    """One revolution's distances (mm or error codes) and intensities into the first len(offsets)
+    places of `dist` and `inten` (int64): beam i at `t0 + offsets[i]` along `beams[i]` (body
+    frame, (N, 3)) from a scanner `mount_z` above the body origin, the pose interpolated from
+    `rows` ((K, 7), K >= 2), cast against the packed world at address `world`
+    (harness/kernel.py) up to `max_range_m`, its noise `normal[i]`: what `beam_geometry`, the
+    directions' normalization of `cast_rays`, the cast and `scan_codes` give, bit for bit."""
+    assert LIB is not None, "check available() first"
+    n = len(offsets)
+    if not (_plain(rows, np.float64, (-1, 7)) and len(rows) >= 2
+            and _plain(offsets, np.float64, (n,)) and _plain(beams, np.float64, (n, 3))
+            and _plain(normal, np.float64, (n,)) and _plain(dist, np.int64, (-1,))
+            and _plain(inten, np.int64, (-1,)) and min(len(dist), len(inten)) >= n):
+        raise ValueError("scan_revolution: rows (K >= 2, 7), offsets (N,), beams (N, 3) and draws "
+                         "(N,) float64, and outputs of at least N int64, all C-ordered, expected")
+    LIB.hil_scan_revolution(world, rows.ctypes.data, len(rows), t0, offsets.ctypes.data,
+                            beams.ctypes.data, n, mount_z, max_range_m, ctypes.addressof(model),
+                            normal.ctypes.data, dist.ctypes.data, inten.ctypes.data)
 
 
 _D3 = ctypes.c_double * 3

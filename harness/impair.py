@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from emulators.scip.scan import Sweep
 from harness.raycast import WEAK, ScannerView, cast_rays
 from harness.world.model import Material, Pillar, Wall, World
 
@@ -57,12 +58,24 @@ class ImpairedView:
         self.dropout: tuple[float, float, float] | None = None  # (probability, t0, t1)
         self.obstacles: list[Obstacle] = []
 
+    def _switched_on(self) -> bool:
+        return bool(self.obstacles) or self.noise is not None or self.dropout is not None
+
+    def _acting(self, t: float) -> tuple[list[Obstacle], float | None, float | None]:
+        """What acts on a scan at time `t`: the obstacles present, the extra noise's sigma and
+        the dropouts' probability while they are on (None while off)."""
+        live = [o for o in self.obstacles if o.t0 <= t <= o.t1]
+        sigma = self.noise[0] if self.noise is not None and self.noise[1] <= t <= self.noise[2] else None
+        drop = (self.dropout[0] if self.dropout is not None
+                and self.dropout[1] <= t <= self.dropout[2] else None)
+        return live, sigma, drop
+
     def cast(self, times: np.ndarray, angles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         r, weak = self.view.cast(times, angles)
-        if not self.obstacles and self.noise is None and self.dropout is None:
+        if not self._switched_on():
             return r, weak  # no impairment switched on: nothing needs the scan's time
         t = float(np.mean(times)) if len(times) else 0.0
-        live = [o for o in self.obstacles if o.t0 <= t <= o.t1]
+        live, sigma, drop = self._acting(t)
         if live:
             r, weak = np.array(r, dtype=float), np.array(weak, dtype=bool)
             origins, dirs = self.view.rays(times, angles)
@@ -71,8 +84,18 @@ class ImpairedView:
                 nearer = hits.range_m < r
                 r = np.where(nearer, hits.range_m, r)
                 weak = np.where(nearer, hits.klass == WEAK, weak)
-        if self.noise is not None and self.noise[1] <= t <= self.noise[2]:
-            r = np.where(np.isfinite(r), r + self.rng.normal(0.0, self.noise[0], np.shape(r)), r)
-        if self.dropout is not None and self.dropout[1] <= t <= self.dropout[2]:
-            r = np.where(self.rng.random(np.shape(r)) < self.dropout[0], np.inf, r)
+        if sigma is not None:
+            r = np.where(np.isfinite(r), r + self.rng.normal(0.0, sigma, np.shape(r)), r)
+        if drop is not None:
+            r = np.where(self.rng.random(np.shape(r)) < drop, np.inf, r)
         return r, weak
+
+    def cast_revolution(self, sweep: Sweep, t0: float, normal: np.ndarray, dist: np.ndarray,
+                        inten: np.ndarray) -> bool:
+        """The view's whole revolution in one call (`ScannerView.cast_revolution`) while nothing
+        acts on the scan (what `cast` then returns is the view's own); False otherwise."""
+        if self._switched_on():
+            live, sigma, drop = self._acting(float(np.mean(t0 + sweep.offsets)))
+            if live or sigma is not None or drop is not None:
+                return False
+        return self.view.cast_revolution(sweep, t0, normal, dist, inten)

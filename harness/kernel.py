@@ -1,6 +1,7 @@
 """Ray casting compiled: a world packed for `hil_cast_rays` of the kernels library
 (emulators/compiled.py), which computes what the numpy path in `harness/raycast.py` computes,
-bit for bit (tests/world/test_kernel.py compares them).
+bit for bit (tests/world/test_kernel.py compares them), and for `hil_scan_revolution`, a whole
+revolution cast and coded in one call (tests/world/test_revolution.py).
 """
 
 from __future__ import annotations
@@ -95,3 +96,14 @@ def cast(world: World, o: np.ndarray, d: np.ndarray,
     compiled.LIB.hil_cast_rays(packed.address, n, o.ctypes.data, d.ctypes.data, float(max_range_m),
                        rng.ctypes.data, klass.ctypes.data, mat.ctypes.data)
     return rng, klass, mat
+
+
+def revolution(world: World, max_range_m: float, rows: np.ndarray, t0: float,
+               offsets: np.ndarray, beams: np.ndarray, mount_z: float,
+               model: compiled.ScanModel, normal: np.ndarray, dist: np.ndarray,
+               inten: np.ndarray) -> None:
+    """One revolution against `world` into `dist` and `inten` (`compiled.scan_revolution`,
+    whose arguments these are): what `ScannerView.cast` and `compiled.scan_codes` give."""
+    packed = _packed(world)  # held through the call: the kernel reads its arrays
+    compiled.scan_revolution(packed.address, rows, t0, offsets, beams, mount_z, max_range_m,
+                             model, normal, dist, inten)

@@ -26,6 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from emulators import compiled
+from emulators.scip.scan import Sweep
 from harness import kernel
 from harness.frames import Mount, rpy_matrices
 from harness.world.model import Material, World, WorldArrays
@@ -304,24 +305,34 @@ class ScannerView:
         p = np.asarray(pose, dtype=float).reshape(6)
         return ScannerView(world, mount, lambda t: np.broadcast_to(p, (len(t), 6)))
 
+    def _body_beams(self, angles: np.ndarray) -> np.ndarray:
+        """The beams' directions (N, 3) in the body frame for `angles` (rad, 1-D)."""
+        cached = self._beams
+        if (cached is not None and cached[2] is self._rot and cached[0].shape == angles.shape
+                and np.array_equal(cached[0], angles)):
+            return cached[1]  # a scanner asks for the same angles every revolution
+        beam_s = np.stack([np.cos(angles), np.sin(angles), np.zeros_like(angles)], axis=1)
+        beam_b = beam_s @ self._rot.T
+        self._beams = (angles.copy(), beam_b, self._rot)
+        return beam_b
+
+    def _history(self, t_lo: float) -> np.ndarray | None:
+        """The history rows from `t_lo` on when the compiled geometry applies: a history to
+        interpolate, and the scanner on the body's vertical axis."""
+        if self.pose_rows is None or self._pos[0] != 0.0 or self._pos[1] != 0.0:
+            return None
+        return self.pose_rows(t_lo)
+
     def rays(self, times: np.ndarray, angles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """World origins and unit directions (N, 3) of beams at `angles` (rad) and `times` (s)."""
         angles = np.asarray(angles, dtype=float).ravel()
         times = np.asarray(times, dtype=float)
         if times.shape != angles.shape:  # one time for every beam, or a time per beam already
             times = np.broadcast_to(times, angles.shape)
-        cached = self._beams
-        if (cached is not None and cached[2] is self._rot and cached[0].shape == angles.shape
-                and np.array_equal(cached[0], angles)):
-            beam_b = cached[1]  # a scanner asks for the same angles every revolution
-        else:
-            beam_s = np.stack([np.cos(angles), np.sin(angles), np.zeros_like(angles)], axis=1)
-            beam_b = beam_s @ self._rot.T
-            self._beams = (angles.copy(), beam_b, self._rot)
-        if self.pose_rows is not None and self._pos[0] == 0.0 and self._pos[1] == 0.0 and len(times):
-            rows = self.pose_rows(float(times.min()))
-            if rows is not None:
-                return compiled.beam_geometry(rows, times, beam_b, float(self._pos[2]))
+        beam_b = self._body_beams(angles)
+        rows = self._history(float(times.min())) if len(times) else None
+        if rows is not None:
+            return compiled.beam_geometry(rows, times, beam_b, float(self._pos[2]))
         pose = np.asarray(self.pose_at(times), dtype=float).reshape(-1, 6)
         rb = rpy_matrices(pose[:, 3], pose[:, 4], pose[:, 5])
         dirs = np.einsum("nij,nj->ni", rb, beam_b)
@@ -333,3 +344,19 @@ class ScannerView:
         origins, dirs = self.rays(times, angles)
         hits = cast_rays(self.world, origins, dirs, self.max_range_m)
         return hits.range_m, hits.klass == WEAK
+
+    def cast_revolution(self, sweep: Sweep, t0: float, normal: np.ndarray, dist: np.ndarray,
+                        inten: np.ndarray) -> bool:
+        """A whole revolution in one kernel call (`emulators.scip.scan.RevolutionSource`): the
+        beams' times, their geometry from the history, the cast and the codes, what `cast` and
+        the sampler's codes give bit for bit. False, nothing written, where the compiled
+        geometry does not apply (`rays` then takes the other path too)."""
+        if not len(sweep.offsets):
+            return False
+        rows = self._history(float(t0 + sweep.offsets[0]))  # the sweep's earliest time
+        if rows is None:
+            return False
+        kernel.revolution(self.world, self.max_range_m, rows, t0, sweep.offsets,
+                          self._body_beams(sweep.angles), float(self._pos[2]), sweep.codes,
+                          normal, dist[sweep.first:], inten[sweep.first:])
+        return True

@@ -4,6 +4,9 @@ clustering and the encoded data lines of a GD/GS/GE or MD/MS/ME reply.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+from typing import Protocol
+
 import numpy as np
 
 from emulators import compiled
@@ -12,6 +15,30 @@ from emulators.scip.models import ScannerModel
 from emulators.scip.room import RangeSource
 
 S_CEILING = 4095  # the largest 2-character value (GS/MS; docs/SCIP.md 1.3, 5)
+
+
+@dataclass(frozen=True)
+class Sweep:
+    """What a revolution is made of, whatever its start: the measured steps' angles (rad), each
+    one's time after the start (s), the model's noise and codes for the compiled kernels, and
+    where the measured steps begin in the full-length arrays (AMIN)."""
+
+    angles: np.ndarray
+    offsets: np.ndarray
+    codes: compiled.ScanModel
+    first: int
+
+
+class RevolutionSource(Protocol):
+    """A range source that can cast and code a whole revolution in one call (the harness's view
+    of its world does, with the compiled kernels)."""
+
+    def cast_revolution(self, sweep: Sweep, t0: float, normal: np.ndarray, dist: np.ndarray,
+                        inten: np.ndarray) -> bool:
+        """Write the distances and intensities of the sweep that starts at `t0` into `dist` and
+        `inten` from `sweep.first` on, `normal` the noise draws (one per measured step), as
+        `cast` and the codes would give them, and say True; or write nothing and say False."""
+        ...
 
 
 class ScanSampler:
@@ -29,10 +56,17 @@ class ScanSampler:
         self.measurable = (steps >= model.amin) & (steps <= model.amax)
         self._steps = steps[self.measurable]
         self.angles = (self._steps - model.afrt) * (2.0 * np.pi / model.ares)
+        self._offsets = (self._steps / model.ares) * model.period_s  # step i at t0 + offset
         n, c = model.noise, model.errors
         self._compiled = compiled.ScanModel(
             n.sigma_near_m, n.sigma_far_m, n.far_fraction, n.knee_m, model.dmin, model.dmax,
             c.no_return, c.too_near, c.out_of_range, c.weak) if compiled.available() else None
+        # A source that does the whole revolution in one call (`RevolutionSource`), with what
+        # it needs of the sweep.
+        fused = getattr(source, "cast_revolution", None) if self._compiled is not None else None
+        self._fused = fused if callable(fused) and len(self._steps) else None
+        self._sweep = (Sweep(self.angles, self._offsets, self._compiled, int(self._steps[0]))
+                       if self._compiled is not None and len(self._steps) else None)
 
     def revolution(self, t0: float) -> tuple[np.ndarray, np.ndarray]:
         """Distances (mm, error codes below DMIN) and intensities for steps 0..last_step of the
@@ -42,11 +76,28 @@ class ScanSampler:
             self.last = hit  # so `on_scan_written` always sees the scan just written
             return hit
         m = self.model
-        times = t0 + (self._steps / m.ares) * m.period_s
-        rng_m, weak = self.source.cast(times, self.angles)
-        normal = self.rng.normal(0.0, 1.0, np.shape(rng_m))
         full_d = np.full(m.last_step + 1, m.errors.unmeasurable, dtype=np.int64)
         full_i = np.zeros(m.last_step + 1, dtype=np.int64)
+        normal, done = None, False
+        if self._fused is not None:
+            # Drawn before the cast, which takes nothing from this generator: the same stream.
+            normal = self.rng.normal(0.0, 1.0, len(self._steps))
+            done = self._fused(self._sweep, t0, normal, full_d, full_i)
+        if not done:
+            self._measure(t0, normal, full_d, full_i)
+        if len(self._cache) > 4:
+            self._cache.pop(next(iter(self._cache)))
+        self._cache[t0] = (full_d, full_i)
+        self.last = (full_d, full_i)
+        return full_d, full_i
+
+    def _measure(self, t0: float, normal: np.ndarray | None, full_d: np.ndarray,
+                 full_i: np.ndarray) -> None:
+        """The revolution from the source's `cast`, coded into the full-length arrays: the path
+        `cast_revolution` does in one call, and every other source's."""
+        rng_m, weak = self.source.cast(t0 + self._offsets, self.angles)
+        if normal is None:
+            normal = self.rng.normal(0.0, 1.0, np.shape(rng_m))
         if self._compiled is not None:
             dist, inten = compiled.scan_codes(self._compiled, rng_m, weak, normal)
         else:
@@ -54,11 +105,6 @@ class ScanSampler:
                                       normal)
         full_d[self.measurable] = dist
         full_i[self.measurable] = inten
-        if len(self._cache) > 4:
-            self._cache.pop(next(iter(self._cache)))
-        self._cache[t0] = (full_d, full_i)
-        self.last = (full_d, full_i)
-        return full_d, full_i
 
     def _codes(self, rng_m: np.ndarray, weak: np.ndarray,
                normal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -17,6 +17,10 @@
 //! (emulators/pixhawk/ahead.py), as many steps as it may take at once.
 //!
 //! `hil_specific_force` is what the stub's accelerometer reads (emulators/pixhawk/streams.py).
+//!
+//! `hil_scan_revolution` is a whole revolution from the vehicle's history to its codes: the
+//! beams' geometry, the cast and the codes in one call (`revolution`), for the scanners of a
+//! flight while nothing impairs what they see.
 
 mod broad;
 mod contact;
@@ -25,6 +29,7 @@ mod hits;
 mod imu;
 pub mod plant;
 pub mod pymath;
+mod revolution;
 mod scan;
 
 use hits::{Beam, Scene};
@@ -37,7 +42,7 @@ pub const NONE: i8 = 2;
 /// The version of this ABI; `harness/kernel.py` refuses a library that answers another.
 #[no_mangle]
 pub extern "C" fn hil_kernels_abi() -> u32 {
-    5
+    6
 }
 
 /// A world as column arrays (harness/world/model.py `WorldArrays`), borrowed from Python.
@@ -252,4 +257,50 @@ pub unsafe extern "C" fn hil_specific_force(
 ) {
     let f = imu::specific_force_frd([ax, ay, az], roll, pitch, yaw);
     std::slice::from_raw_parts_mut(out, 3).copy_from_slice(&f);
+}
+
+/// Distances and intensities of the `n` beams of one revolution into `out_dist` and
+/// `out_inten` (`revolution::revolution`): beam `i` at `t0 + offsets[i]` along `beams[i]` (body
+/// frame, (n, 3)) from a scanner `mount_z` above the body origin, the pose interpolated from
+/// `rows` ((nrows, 7), nrows >= 2), cast against `world` up to `max_range_m`, its noise
+/// `normal[i]`.
+///
+/// # Safety
+/// `world`, `model` and every pointer must be valid: `rows` for `nrows * 7` reads, `offsets`
+/// and `normal` for `n`, `beams` for `3 * n`, both outputs for `n` writes.
+#[no_mangle]
+pub unsafe extern "C" fn hil_scan_revolution(
+    world: *const WorldC,
+    rows: *const f64,
+    nrows: usize,
+    t0: f64,
+    offsets: *const f64,
+    beams: *const f64,
+    n: usize,
+    mount_z: f64,
+    max_range_m: f64,
+    model: *const scan::ScanModelC,
+    normal: *const f64,
+    out_dist: *mut i64,
+    out_inten: *mut i64,
+) {
+    if n == 0 || nrows < 2 {
+        return;
+    }
+    let sweep = revolution::Sweep {
+        rows: std::slice::from_raw_parts(rows, nrows * 7),
+        t0,
+        offsets: std::slice::from_raw_parts(offsets, n),
+        beams: std::slice::from_raw_parts(beams, 3 * n),
+        mount_z,
+    };
+    revolution::revolution(
+        &Scene::borrow(&*world),
+        &sweep,
+        max_range_m,
+        &*model,
+        std::slice::from_raw_parts(normal, n),
+        std::slice::from_raw_parts_mut(out_dist, n),
+        std::slice::from_raw_parts_mut(out_inten, n),
+    );
 }
