@@ -116,11 +116,21 @@ def beam_geometry(rows: np.ndarray, times: np.ndarray, beams: np.ndarray,
     return origins, dirs
 
 
-def _plain(a: np.ndarray, dtype: type, shape: tuple[int, ...]) -> bool:
+def _plain(a: object, dtype: type, shape: tuple[int, ...]) -> bool:
     """Whether `a` is a C-ordered array of `dtype` and `shape` (-1: any length), so that the
     kernel may read or write it at its address."""
     return (isinstance(a, np.ndarray) and a.dtype == dtype and a.flags.c_contiguous
             and a.ndim == len(shape) and all(w in (-1, g) for w, g in zip(shape, a.shape, strict=True)))
+
+
+def _refuse(what: str, arrays: dict[str, tuple[object, type, tuple[int, ...]]]) -> None:
+    """Raise naming the first of `arrays` the kernel cannot take, and what it wanted."""
+    for name, (a, dtype, shape) in arrays.items():
+        if not _plain(a, dtype, shape):
+            got = f"{a.dtype} {a.shape}" if isinstance(a, np.ndarray) else type(a).__name__
+            want = "(" + ", ".join("any" if w < 0 else str(w) for w in shape) + ")"
+            raise ValueError(f"{what}: {name} must be a C-ordered {np.dtype(dtype)} array of "
+                             f"shape {want}, not {got}")
 
 
 def scan_revolution(world: int, rows: np.ndarray, t0: float, offsets: np.ndarray,
@@ -138,8 +148,12 @@ def scan_revolution(world: int, rows: np.ndarray, t0: float, offsets: np.ndarray
             and _plain(offsets, np.float64, (n,)) and _plain(beams, np.float64, (n, 3))
             and _plain(normal, np.float64, (n,)) and _plain(dist, np.int64, (-1,))
             and _plain(inten, np.int64, (-1,)) and min(len(dist), len(inten)) >= n):
-        raise ValueError("scan_revolution: rows (K >= 2, 7), offsets (N,), beams (N, 3) and draws "
-                         "(N,) float64, and outputs of at least N int64, all C-ordered, expected")
+        _refuse("scan_revolution", {
+            "rows": (rows, np.float64, (-1, 7)), "offsets": (offsets, np.float64, (n,)),
+            "beams": (beams, np.float64, (n, 3)), "the draws": (normal, np.float64, (n,)),
+            "dist": (dist, np.int64, (-1,)), "inten": (inten, np.int64, (-1,))})
+        raise ValueError(f"scan_revolution: {len(rows)} history rows (2 or more wanted) or "
+                         f"outputs of {len(dist)} and {len(inten)} for {n} beams")
     LIB.hil_scan_revolution(world, rows.ctypes.data, len(rows), t0, offsets.ctypes.data,
                             beams.ctypes.data, n, mount_z, max_range_m, ctypes.addressof(model),
                             normal.ctypes.data, dist.ctypes.data, inten.ctypes.data)

@@ -232,9 +232,10 @@ pub unsafe extern "C" fn hil_beam_geometry(
     let beams = std::slice::from_raw_parts(beams, 3 * n);
     let origins = std::slice::from_raw_parts_mut(out_origins, 3 * n);
     let dirs = std::slice::from_raw_parts_mut(out_dirs, 3 * n);
+    let mut track = geometry::Track::new(rows);
     for i in 0..n {
         let b = [beams[3 * i], beams[3 * i + 1], beams[3 * i + 2]];
-        let (o, d) = geometry::beam(rows, times[i], b, mount_z);
+        let (o, d) = geometry::beam(&mut track, times[i], b, mount_z);
         origins[3 * i..3 * i + 3].copy_from_slice(&o);
         dirs[3 * i..3 * i + 3].copy_from_slice(&d);
     }

@@ -32,6 +32,7 @@ fn unit(d: [f64; 3]) -> [f64; 3] {
 /// The beams of `sweep` in the world, unit directions.
 fn beams(sweep: &Sweep) -> Vec<Beam> {
     let n = sweep.offsets.len();
+    let mut track = geometry::Track::new(sweep.rows);
     (0..n)
         .map(|i| {
             let t = sweep.t0 + sweep.offsets[i];
@@ -40,7 +41,7 @@ fn beams(sweep: &Sweep) -> Vec<Beam> {
                 sweep.beams[3 * i + 1],
                 sweep.beams[3 * i + 2],
             ];
-            let (o, d) = geometry::beam(sweep.rows, t, b, sweep.mount_z);
+            let (o, d) = geometry::beam(&mut track, t, b, sweep.mount_z);
             let [dx, dy, dz] = unit(d);
             Beam {
                 ox: o[0],
