@@ -30,9 +30,10 @@ impl Broad {
         let n = beams.len() as f64;
         let cx = beams.iter().map(|b| b.ox).sum::<f64>() / n;
         let cy = beams.iter().map(|b| b.oy).sum::<f64>() / n;
+        // A plain square root, not `hypot`: a rounding either way is far inside the 1e-9.
         let spread = beams
             .iter()
-            .map(|b| (b.ox - cx).hypot(b.oy - cy))
+            .map(|b| ((b.ox - cx) * (b.ox - cx) + (b.oy - cy) * (b.oy - cy)).sqrt())
             .fold(0.0, f64::max)
             + 1e-9;
         let mut steep = Vec::new();

@@ -29,11 +29,12 @@ fn unit(d: [f64; 3]) -> [f64; 3] {
     [d[0] / norm, d[1] / norm, d[2] / norm]
 }
 
-/// The beams of `sweep` in the world, unit directions.
+/// The beams of `sweep` in the world, unit directions: the geometry of every beam first, then
+/// the normalization over all of them (independent of each other, so they overlap).
 fn beams(sweep: &Sweep) -> Vec<Beam> {
     let n = sweep.offsets.len();
     let mut track = geometry::Track::new(sweep.rows);
-    (0..n)
+    let mut beams: Vec<Beam> = (0..n)
         .map(|i| {
             let t = sweep.t0 + sweep.offsets[i];
             let b = [
@@ -42,17 +43,20 @@ fn beams(sweep: &Sweep) -> Vec<Beam> {
                 sweep.beams[3 * i + 2],
             ];
             let (o, d) = geometry::beam(&mut track, t, b, sweep.mount_z);
-            let [dx, dy, dz] = unit(d);
             Beam {
                 ox: o[0],
                 oy: o[1],
                 oz: o[2],
-                dx,
-                dy,
-                dz,
+                dx: d[0],
+                dy: d[1],
+                dz: d[2],
             }
         })
-        .collect()
+        .collect();
+    for b in beams.iter_mut() {
+        [b.dx, b.dy, b.dz] = unit([b.dx, b.dy, b.dz]);
+    }
+    beams
 }
 
 /// Distances (mm or error codes) and intensities of every beam of `sweep` into `dist` and

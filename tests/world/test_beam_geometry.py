@@ -62,6 +62,18 @@ def test_flown_histories_give_the_numpy_beams(mount, angles):
         _same_rays(v, mount, _sweep(v, len(angles), back=3.0) - 1.0, angles)  # before the history
 
 
+def test_times_in_any_order_give_the_numpy_beams():
+    """The kernel finds each time's segment from the last one's when times increase, and by
+    halving when they go back: shuffled, repeated and out-of-history times."""
+    v = _flown(Command(accel_xy=(0.5, 0.5), vz=0.7, yaw=1.5, thrust_on=True), 2.0)
+    rng = np.random.default_rng(8)
+    times = rng.permutation(_sweep(v, 1081, back=0.3))
+    times[::7] = times[3]  # the same time again and again
+    times[::11] = v.state.t + 0.01  # beyond the history's end, then back inside it
+    _same_rays(v, MOUNT_H, times, ANGLES_H)
+    assert v.recent_rows(float(times.min())) is not None
+
+
 def test_a_turn_through_pi_is_left_to_numpy():
     v = _flown(Command(vz=0.5, yaw=-3.0, thrust_on=True), 1.5, start_yaw=3.0)
     assert v.recent_rows(v.state.t - 1.4) is None  # the yaw wrapped within the history
