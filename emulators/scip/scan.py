@@ -61,12 +61,12 @@ class ScanSampler:
         self._compiled = compiled.ScanModel(
             n.sigma_near_m, n.sigma_far_m, n.far_fraction, n.knee_m, model.dmin, model.dmax,
             c.no_return, c.too_near, c.out_of_range, c.weak) if compiled.available() else None
-        # A source that does the whole revolution in one call (`RevolutionSource`), with what
-        # it needs of the sweep.
-        fused = getattr(source, "cast_revolution", None) if self._compiled is not None else None
-        self._fused = fused if callable(fused) and len(self._steps) else None
-        self._sweep = (Sweep(self.angles, self._offsets, self._compiled, int(self._steps[0]))
-                       if self._compiled is not None and len(self._steps) else None)
+        # What a source that casts and codes a whole revolution in one call is handed, and its
+        # method (`RevolutionSource`); None: the source's `cast`, then the codes here.
+        self.sweep = (Sweep(self.angles, self._offsets, self._compiled, int(self._steps[0]))
+                      if self._compiled is not None and len(self._steps) else None)
+        fused = getattr(source, "cast_revolution", None)
+        self._fused = fused if self.sweep is not None and callable(fused) else None
 
     def revolution(self, t0: float) -> tuple[np.ndarray, np.ndarray]:
         """Distances (mm, error codes below DMIN) and intensities for steps 0..last_step of the
@@ -82,7 +82,7 @@ class ScanSampler:
         if self._fused is not None:
             # Drawn before the cast, which takes nothing from this generator: the same stream.
             normal = self.rng.normal(0.0, 1.0, len(self._steps))
-            done = self._fused(self._sweep, t0, normal, full_d, full_i)
+            done = self._fused(self.sweep, t0, normal, full_d, full_i)
         if not done:
             self._measure(t0, normal, full_d, full_i)
         if len(self._cache) > 4:

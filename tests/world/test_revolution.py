@@ -140,26 +140,26 @@ def test_what_the_kernel_does_not_do_is_left_to_the_chain():
     normal = np.zeros(1081)
     # An impairment acting at the sweep's time: the chain's (it draws from the view's stream).
     view.noise = chain.source.view.noise = (0.05, 0.0, 100.0)
-    assert not view.cast_revolution(fused._sweep, t0, normal, dist, inten)
+    assert not view.cast_revolution(fused.sweep, t0, normal, dist, inten)
     assert (dist == -7).all() and (inten == -7).all()  # nothing written
     _same(fused.revolution(t0), chain.revolution(t0))
     # Over before the sweep: the view sees what it sees without it, in one call again.
     view.noise = chain.source.view.noise = (0.05, 0.0, t0 - 1.0)
-    assert view.cast_revolution(fused._sweep, t0 + 0.001, normal, dist, inten)
+    assert view.cast_revolution(fused.sweep, t0 + 0.001, normal, dist, inten)
     _same(fused.revolution(t0 + 0.002), chain.revolution(t0 + 0.002))
     view.obstacles.append(person(0.0, (2.0, 7.0), (2.0, 7.5), 0.01, 0.0))
     chain.source.view.obstacles.append(view.obstacles[0])
-    assert not view.cast_revolution(fused._sweep, t0, normal, dist, inten)
+    assert not view.cast_revolution(fused.sweep, t0, normal, dist, inten)
     _same(fused.revolution(t0 + 0.003), chain.revolution(t0 + 0.003))
     # A scanner off the body's vertical axis, and a history whose yaw wrapped: not compiled.
     aside = ScannerView(world, Mount((0.1, 0.0, 0.1), (0.0, 0.0, 0.0)), v.pose_at,
                         pose_rows=v.recent_rows)
-    assert not aside.cast_revolution(fused._sweep, t0, normal, dist, inten)
+    assert not aside.cast_revolution(fused.sweep, t0, normal, dist, inten)
     wrapped = _flown(Command(vz=0.5, yaw=-3.0, thrust_on=True), 1.5, (1.25, 7.0, 0.0, 3.0))
     assert wrapped.recent_rows(wrapped.state.t - 1.4) is None
     fused, chain, view = _samplers(world, wrapped, "UTM-30LX", MOUNT_H)
     dist[:] = -7
-    assert not view.cast_revolution(fused._sweep, wrapped.state.t - 1.4, normal, dist, inten)
+    assert not view.cast_revolution(fused.sweep, wrapped.state.t - 1.4, normal, dist, inten)
     assert (dist == -7).all()
     _same(fused.revolution(wrapped.state.t - 1.4), chain.revolution(wrapped.state.t - 1.4))
 
@@ -170,9 +170,9 @@ def test_bad_arrays_are_refused_by_name():
     fused, _, view = _samplers(world, v, "UTM-30LX", MOUNT_H)
     ok = np.zeros(1081, dtype=np.int64)
     with pytest.raises(ValueError, match="scan_revolution: inten must be a C-ordered int64"):
-        view.cast_revolution(fused._sweep, 0.0, np.zeros(1081), ok, np.zeros(1081))
+        view.cast_revolution(fused.sweep, 0.0, np.zeros(1081), ok, np.zeros(1081))
     with pytest.raises(ValueError, match=r"the draws must be .* \(1081\), not float64 \(1000,\)"):
-        view.cast_revolution(fused._sweep, 0.0, np.zeros(1000), ok, ok.copy())
+        view.cast_revolution(fused.sweep, 0.0, np.zeros(1000), ok, ok.copy())
 
 
 def test_numpy_normalizes_as_the_kernel_does():
