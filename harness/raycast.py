@@ -15,7 +15,9 @@ Of two primitives at exactly the same range on one beam, the one listed last in 
 (walls, then boxes, then pillars), whichever beams the broadphase paired them with.
 
 `harness/kernel.py` runs `_cast` compiled when the library is built (the same operations, bit for
-bit); the numpy functions below are what it is checked against, and the fallback.
+bit); the numpy functions below are what it is checked against, and the fallback. With the
+library, `ScannerView.cast_revolution` does a scanner's whole revolution (the beams' times,
+their geometry, the cast and the codes) in one kernel call.
 """
 
 from __future__ import annotations
