@@ -4,11 +4,11 @@
 what a numpy path beside its caller computes, bit for bit (tests compare them), at a fraction of
 the cost: ray casting (`harness/kernel.py`) and the beams' geometry (`harness/raycast.py`), a
 revolution's error codes (`emulators/scip/scan.py`), a whole revolution from the vehicle's
-history to its codes in one call (`harness/raycast.py` `ScannerView.cast_revolution`), the plant's steps with the autopilot's
-outer loop (`emulators/pixhawk/ahead.py`) and the accelerometer's reading
-(`emulators/pixhawk/streams.py`). Without the library the numpy paths are used; `HIL_KERNEL=numpy` asks
-for them, and `HIL_KERNEL=require` makes a missing library an error instead (`make test` sets it,
-so a broken build cannot pass unnoticed).
+history to its codes in one call (`harness/raycast.py` `ScannerView.cast_revolution`), the
+plant's steps with the autopilot's outer loop (`emulators/pixhawk/ahead.py`) and the
+accelerometer's reading (`emulators/pixhawk/streams.py`). Without the library the numpy paths
+are used; `HIL_KERNEL=numpy` asks for them, and `HIL_KERNEL=require` makes a missing library an
+error instead (`make test` sets it, so a broken build cannot pass unnoticed).
 """
 
 from __future__ import annotations

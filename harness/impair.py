@@ -65,9 +65,9 @@ class ImpairedView:
         """What acts on a scan at time `t`: the obstacles present, the extra noise's sigma and
         the dropouts' probability while they are on (None while off)."""
         live = [o for o in self.obstacles if o.t0 <= t <= o.t1]
-        sigma = self.noise[0] if self.noise is not None and self.noise[1] <= t <= self.noise[2] else None
-        drop = (self.dropout[0] if self.dropout is not None
-                and self.dropout[1] <= t <= self.dropout[2] else None)
+        noise, dropout = self.noise, self.dropout
+        sigma = noise[0] if noise is not None and noise[1] <= t <= noise[2] else None
+        drop = dropout[0] if dropout is not None and dropout[1] <= t <= dropout[2] else None
         return live, sigma, drop
 
     def cast(self, times: np.ndarray, angles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
