@@ -232,11 +232,9 @@ class EventLoop:
         now = self.clock.now
         deferred = self.read_only_while_held
         listening = {id(d) for _ev, d in self._registered.values()} if deferred else ()
-        for d in self._devices:
-            # With reads only while held, a connected device's hang-up waits for a hold
-            # (emulators/hangups.py); one without a client may see one arrive at any time.
-            if id(d) not in listening:
-                d.poll_connection(now)
+        # With reads only while held, a connected device's hang-up waits for a hold
+        # (emulators/hangups.py); one without a client may see one arrive at any time.
+        self._poll_connections(listening, now)
         due = self._next_due()
         self._sync_selector()
 
@@ -284,9 +282,7 @@ class EventLoop:
             # A client that opened its port before writing what releases the hold (a scanner
             # opened again, then the answer to a scan) is seen at this hold, not at whichever
             # iteration looked next: the hold may depend on it (a handshake to wait for).
-            for d in self._devices:
-                if id(d) not in listening:
-                    d.poll_connection(t_io)
+            self._poll_connections(listening, t_io)
         if self._hold is not None and self._hold.released():
             self._hold = None
         if self._hold is not None and self.read_only_while_held:
@@ -303,6 +299,12 @@ class EventLoop:
         self.dispatch()
         if self._batch is not None and self.mode == "lockstep":
             self._batch.run(self, self._devices)
+
+    def _poll_connections(self, listening: set[int] | tuple[()], now: float) -> None:
+        """Each device's connection looked at, but those whose hang-ups wait for a hold."""
+        for d in self._devices:
+            if id(d) not in listening:
+                d.poll_connection(now)
 
     @property
     def devices_version(self) -> int:

@@ -149,13 +149,7 @@ class NavigatorTree:
             return True
         if port.queued_bytes or _unread(master):
             return False
-        far = self._far_end(port.slave_path)
-        if far is None:
-            return True
-        try:
-            return _unread(far) == 0
-        finally:
-            os.close(far)
+        return self.delivered(port)
 
     def delivered(self, port: PtyPort) -> bool:
         """The navigator's end of `port` has nothing left to read (or it holds that end no
