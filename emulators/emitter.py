@@ -39,7 +39,7 @@ from collections.abc import Callable, Hashable, Iterable
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Protocol
 
-from emulators import pacewrite
+from emulators import pacewrite, ptyworkers
 
 if TYPE_CHECKING:
     from emulators.loop import EventLoop
@@ -97,6 +97,7 @@ class Emitter:
         self._thread: threading.Thread | None = None
         self.priority = "normal"  # the thread's scheduling once it runs (pacewrite.prepare_thread)
         self.loop_priority = "normal"  # the loop's thread, while paced (`pace`)
+        self.pty_workers = ptyworkers.Raised()  # the kernel's pty workers, raised by `pace`
         self.native = pacewrite.NATIVE
         self.late_ns_max = 0  # the latest a write went out after its deadline
         self.error: BaseException | None = None  # what ended the thread, if it failed
@@ -128,6 +129,7 @@ class Emitter:
         if self.loop_priority != "normal":
             pacewrite.normal_thread()  # called from the loop's thread, which `pace` raised
             self.loop_priority = "normal"
+        self.pty_workers.restore()
 
     @property
     def running(self) -> bool:
@@ -343,6 +345,8 @@ def pace(loop: EventLoop, ports: Iterable[PacedPort], lead_s: float = LEAD_S) ->
     loop.lead_s = lead_s
     emitter.loop_priority = pacewrite.prepare_thread(
         LOOP_PRIORITY, os.environ.get("HIL_LOOP_PRIORITY", "normal"))
+    # A machine-wide setting, so only when asked (emulators/ptyworkers.py).
+    emitter.pty_workers = ptyworkers.raise_workers(os.environ.get("HIL_PTY_WORKERS"))
     return emitter
 
 

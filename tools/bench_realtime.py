@@ -5,7 +5,7 @@ busy (`tools/load.py`), through the output paths (`PATHS`): `loop` (what came be
 writes when it gets to each write), `emitter-normal` (the loop runs ahead and a thread writes each
 port's bytes at their time, emulators/emitter.py, at normal priority), `emitter` (the default: the
 emitter's thread in SCHED_FIFO where the machine permits it) and `emitter-allfifo` (the loop's
-thread and the client too). Each pair of (path, load) is two flights:
+thread and the client too) and `tuned` (all that, and the kernel's pty workers raised). Each pair of (path, load) is two flights:
 
 - reader side: `tools/rt_reader.py` is the navigator (an estimate-only flight, the harness
   flies); it stamps the read that completed each scan and each ATTITUDE: period jitter and the
@@ -22,7 +22,7 @@ Every stamp is `time.monotonic_ns` (CLOCK_MONOTONIC, shared by the processes). N
 asserted: it prints, and with `--write` replaces its section of docs/BENCHMARKS.md.
 
     python tools/bench_realtime.py [--write] [--save rows.json]
-        [--paths loop,emitter-normal,emitter,emitter-allfifo] [--loads idle,load]
+        [--paths loop,emitter-normal,emitter,emitter-allfifo,tuned] [--loads idle,load]
 """
 
 from __future__ import annotations
@@ -48,6 +48,7 @@ import numpy as np  # noqa: E402
 from load import Load  # noqa: E402
 from pymavlink.dialects.v20 import common as mavlink  # noqa: E402
 
+from emulators import ptyworkers  # noqa: E402
 from emulators.emitter import Emitter, unpace  # noqa: E402
 from harness.fixtures import DEFAULT_NAV, REPO, find_scenario  # noqa: E402
 from harness.rig import Rig  # noqa: E402
@@ -68,6 +69,9 @@ PATHS = {
     "emitter": ("emitter", {**NORMAL, "HIL_EMITTER_PRIORITY": "fifo"}, False),
     "emitter-allfifo": ("emitter", {"HIL_EMITTER_PRIORITY": "fifo", "HIL_LOOP_PRIORITY": "fifo"},
                         True),
+    # A machine set up for real time: the kernel's pty workers raised too (emulators/ptyworkers.py).
+    "tuned": ("emitter", {"HIL_EMITTER_PRIORITY": "fifo", "HIL_LOOP_PRIORITY": "fifo",
+                          "HIL_PTY_WORKERS": "fifo"}, True),
 }
 LOADS = ("idle", "load")
 # The figures docs/BENCHMARKS.md showed before the emitter (2026-12-13, loop path, idle, stamped
@@ -160,7 +164,10 @@ def _detach_only(path: str) -> Callable[[Rig], str]:
             rig.emitter = None
             return "-"
         loop = "" if rig.emitter.loop_priority == "normal" else f", loop {rig.emitter.loop_priority}"
-        return f"{rig.emitter.priority}{loop}{'' if rig.emitter.native else ', Python writer'}"
+        workers = "" if not rig.emitter.pty_workers.workers else \
+            f", {rig.emitter.pty_workers.describe()}"
+        return (f"{rig.emitter.priority}{loop}{workers}"
+                f"{'' if rig.emitter.native else ', Python writer'}")
     return attach
 
 
@@ -238,26 +245,30 @@ def emitter_alone(priority: str, load: str, tmp: Path, seconds: float = 10.0) ->
     os.set_blocking(master, False)
     out = tmp / f"alone-{priority}-{load}.json"
     msg = MD_ECHO + b"99b\n" + b"0" * 3200 + b"\n\n"
-    os.environ["HIL_EMITTER_PRIORITY"] = priority
+    os.environ["HIL_EMITTER_PRIORITY"] = "fifo" if priority == "tuned" else priority
+    workers = ptyworkers.raise_workers("fifo" if priority == "tuned" else None)
     with Load(procs=1) if load == "load" else _nothing():
         reader = subprocess.Popen([sys.executable, str(REPO / "tools" / "rt_reader.py"), "--lidar-h",
                                    os.ttyname(slave), "--out", str(out)]
-                                  + (["--fifo"] if priority == "fifo" else []))
+                                  + (["--fifo"] if priority != "normal" else []))
         emitter = Emitter(lambda t: t).start()
         written: list[int] = []
         emitter.on_written = lambda key, data, t: written.append(t)
         try:
             time.sleep(0.5)  # the reader opens the pty
             t0 = time.monotonic() + 0.1
-            for k in range(int(seconds / 0.025)):
+            count = int(seconds / 0.025)
+            for k in range(count):
                 due = t0 + k * 0.025
                 time.sleep(max(0.0, due - 0.2 - time.monotonic()))
                 emitter.submit("scan", master, msg, due)
-            time.sleep(0.1)
+            # Past the last one's time: `finish` would write what still waits at once.
+            time.sleep(max(0.0, t0 + count * 0.025 - time.monotonic()))
         finally:
-            got = emitter.priority
+            got = emitter.priority + ("" if not workers.workers else f", {workers.describe()}")
             emitter.finish("scan")
             emitter.stop()
+            workers.restore()
             reader.terminate()
             reader.wait()
             os.environ.pop("HIL_EMITTER_PRIORITY")
@@ -284,8 +295,8 @@ class _nothing:
 
 def run_all(tmp: Path, paths: tuple[str, ...] = tuple(PATHS), loads: tuple[str, ...] = LOADS,
             ) -> tuple[list[dict], list[dict]]:
-    """The flights, and the emitter alone (normal and fifo scheduling)."""
-    alone = [emitter_alone(pr, ld, tmp) for ld in loads for pr in ("normal", "fifo")]
+    """The flights, and the emitter alone (normal, fifo, and fifo with the pty workers raised)."""
+    alone = [emitter_alone(pr, ld, tmp) for ld in loads for pr in ("normal", "fifo", "tuned")]
     return [measure(p, ld, tmp) for ld in loads for p in paths], alone
 
 
@@ -328,7 +339,10 @@ def section(results: tuple[list[dict], list[dict]], started: str) -> list[str]:
         "harness runs as root). `emitter-allfifo`: the loop's thread in SCHED_FIFO 1 too "
         "(`HIL_LOOP_PRIORITY=fifo`, only when asked: it then takes CPU from normal work, the "
         "navigator's included) and the client as well (the reader with `--fifo`, orthonav under "
-        "`chrt -f 1`): the harness measured apart from the machine's other work.",
+        "`chrt -f 1`). `tuned`: a machine set up for real time, all of `emitter-allfifo` and the "
+        "kernel's unbound workers, which carry every pty's bytes to its reader, in SCHED_FIFO 3 "
+        "for the flight (`HIL_PTY_WORKERS=fifo`, emulators/ptyworkers.py; each put back as it "
+        "was after).",
         "- jitter: |period - 25 ms| between consecutive scans, stamped by a client "
         "(`tools/rt_reader.py`) at the read that completed each scan message; written jitter: the "
         "same from stamps taken as each write of a scan returned, in the orthonav flight.",
@@ -343,10 +357,12 @@ def section(results: tuple[list[dict], list[dict]], started: str) -> list[str]:
         "the emulator thought it wrote), not as the bytes left.",
         "- reading them: written jitter is the harness's own (the emitter keeps its deadlines when "
         "the loop had the bytes ready, which needs the loop's share of a core: about 20 % of one "
-        "for this flight). Reader-side jitter adds how soon the kernel hands a pty's bytes to the "
-        "reader, which goes through a kernel worker at normal priority: on a machine with a load "
-        "average far above its cores that worker, not the emitter, sets the reader-side figures "
-        "(see the emitter alone: written p99 against reader p99).",
+        "for this flight). Reader-side jitter adds two hops the harness does not schedule: the "
+        "kernel's worker that moves a pty's bytes to its reader, and the reader. Both run at "
+        "normal priority unless the machine is set up otherwise, and with a core kept busy each "
+        "may wait for a CPU for milliseconds: the emitter alone in SCHED_FIFO with a reader in "
+        "SCHED_FIFO is still late by the worker's wait, and goes to a fraction of a millisecond "
+        "once the worker is raised too (`tuned`).",
     ]
     return out
 

@@ -1,0 +1,123 @@
+"""The kernel's threads that carry a pty's bytes, raised for a real-time run when asked.
+
+A write to a pty master does not wake the reader of the slave itself: the kernel queues the
+delivery (the tty buffer's work item) on its unbound workqueue, whose worker threads
+(`kworker/u*`) run at normal priority. With another process keeping a core busy, that worker
+waits for a CPU like any normal thread, and a scan written on time reaches its reader up to a
+few milliseconds late (docs/BENCHMARKS.md, the real-time section). The same holds for the
+navigator's bytes coming back.
+
+Raising those threads to SCHED_FIFO is a setting of the machine, not of one run: every unbound
+work item then runs at that priority. So the harness does it only when asked
+(`HIL_PTY_WORKERS=fifo`), only where permitted (root or CAP_SYS_NICE), and puts each thread back
+as it found it when the run ends (also at interpreter exit, should the run not end cleanly; a
+SIGKILL leaves them raised until the kernel retires them). A worker the kernel starts during the
+run is not raised.
+"""
+
+from __future__ import annotations
+
+import atexit
+import os
+import threading
+from dataclasses import dataclass, field
+from pathlib import Path
+
+PROC = Path("/proc")
+PRIORITY = 3  # above the emitter's thread (2): a delivery is short and must not wait for it
+_PF_KTHREAD = 0x00200000  # task flag of a kernel thread (/proc/PID/stat field 9)
+
+
+@dataclass(frozen=True)
+class Worker:
+    pid: int
+    started: int  # clock ticks after boot (stat field 22): tells a reused pid apart
+    policy: int
+    priority: int
+
+
+def _stat(pid: int) -> tuple[str, int, int] | None:
+    """(comm, flags, start time) of a task, or None if it is gone."""
+    try:
+        raw = (PROC / str(pid) / "stat").read_text()
+    except OSError:
+        return None
+    # The name sits in parentheses and may hold spaces; the fields after it are plain.
+    comm = raw[raw.index("(") + 1:raw.rindex(")")]
+    rest = raw[raw.rindex(")") + 2:].split()
+    return comm, int(rest[6]), int(rest[19])
+
+
+def unbound_workers() -> list[Worker]:
+    """The kernel's unbound workqueue threads at normal priority (the high-priority pools'
+    threads run at nice -20 and are left alone)."""
+    found = []
+    for entry in PROC.iterdir():
+        if not entry.name.isdigit():
+            continue
+        pid = int(entry.name)
+        st = _stat(pid)
+        if st is None or not st[0].startswith("kworker/u") or not st[1] & _PF_KTHREAD:
+            continue
+        try:
+            policy = os.sched_getscheduler(pid)
+            if policy != os.SCHED_OTHER or os.getpriority(os.PRIO_PROCESS, pid) != 0:
+                continue
+            found.append(Worker(pid, st[2], policy, os.sched_getparam(pid).sched_priority))
+        except OSError:
+            continue  # gone meanwhile
+    return found
+
+
+@dataclass
+class Raised:
+    """The workers raised for one run; `restore` puts them back (once)."""
+
+    workers: list[Worker] = field(default_factory=list)
+    refused: int = 0  # threads the machine did not let us raise
+
+    def describe(self) -> str:
+        if not self.workers:
+            return "pty workers normal" + (" (not permitted)" if self.refused else "")
+        return f"pty workers SCHED_FIFO {PRIORITY} ({len(self.workers)} raised)"
+
+    def restore(self) -> None:
+        with _lock:
+            workers, self.workers = self.workers, []
+            if self in _outstanding:
+                _outstanding.remove(self)
+        for w in workers:
+            st = _stat(w.pid)
+            if st is None or st[2] != w.started:
+                continue  # retired by the kernel; the pid may now be another task's
+            try:
+                os.sched_setscheduler(w.pid, w.policy, os.sched_param(w.priority))
+            except OSError:
+                pass
+
+
+_lock = threading.Lock()
+_outstanding: list[Raised] = []
+
+
+def raise_workers(ask: str | None) -> Raised:
+    """With `ask` "fifo", the unbound workers in SCHED_FIFO where permitted; otherwise nothing.
+    The result's `restore` undoes it."""
+    raised = Raised()
+    if ask != "fifo" or not hasattr(os, "SCHED_FIFO"):
+        return raised
+    for w in unbound_workers():
+        try:
+            os.sched_setscheduler(w.pid, os.SCHED_FIFO, os.sched_param(PRIORITY))
+            raised.workers.append(w)
+        except OSError:
+            raised.refused += 1
+    with _lock:
+        _outstanding.append(raised)
+    return raised
+
+
+@atexit.register
+def _restore_all() -> None:
+    for raised in list(_outstanding):
+        raised.restore()
