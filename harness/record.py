@@ -126,7 +126,8 @@ class Recorder:
             return
         seq = self._seq.get(topic, 0)
         self._seq[topic] = seq + 1
-        self._w.add_message(ch, log_time=ns(t), publish_time=ns(t), data=data, sequence=seq)
+        stamp = ns(t)
+        self._w.add_message(ch, log_time=stamp, publish_time=stamp, data=data, sequence=seq)
         self.messages += 1
 
     def proto(self, topic: str, t: float, msg: object) -> None:
