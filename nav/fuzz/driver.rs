@@ -3,7 +3,7 @@
 //! Each target starts from a seed corpus kept in the tree (`fuzz/corpus/<target>/`), applies
 //! byte and structural mutations drawn from a seeded deterministic PRNG, and runs each input
 //! under `catch_unwind`. A panic is counted, its first input saved to `fuzz/crashes/`.
-//! Included by `examples/fuzz_parsers.rs` (the command line) and `tests/fuzz_smoke.rs`.
+//! Included by `examples/fuzz_parsers.rs` (the command line) and `tests/it/fuzz_smoke.rs`.
 
 use orthonav::autopilot_input::AutopilotInput;
 use orthonav::config::Config;

@@ -1,5 +1,7 @@
 //! The localizer allocates nothing per frame in steady state: every buffer is held in it and
 //! cleared, the keyframe is swapped, not copied. Counted with a global allocator that counts.
+//! A test binary of its own, not a module of `tests/it/`: the counter sees every thread of the
+//! process, and nothing else runs in this one.
 
 use orthonav::config::Config;
 use orthonav::localizer::{Attitude, Localizer};

@@ -5,8 +5,7 @@
 use orthonav::scip::{Event, Reply, StreamParser};
 use proptest::prelude::*;
 
-mod common;
-use common::{md_message, scans};
+use crate::common::{md_message, scans};
 
 fn dropped(events: &[Event]) -> usize {
     events

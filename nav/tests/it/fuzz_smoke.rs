@@ -2,7 +2,7 @@
 //! catches a panic the seed corpus finds quickly; `make fuzz-parsers` runs the long one.
 
 #[allow(dead_code)] // the command line's helpers (crash saving) are not used here
-#[path = "../fuzz/driver.rs"]
+#[path = "../../fuzz/driver.rs"]
 mod driver;
 
 use orthonav::scip::{Event, StreamParser};

@@ -4,8 +4,7 @@
 use orthonav::scip::{Event, StreamParser};
 use proptest::prelude::*;
 
-mod common;
-use common::{md_message, scans};
+use crate::common::{md_message, scans};
 
 /// Feed in chunks whose sizes come from `cuts`.
 fn feed_chunked(bytes: &[u8], cuts: &[usize]) -> (Vec<Event>, StreamParser) {
