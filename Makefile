@@ -42,7 +42,7 @@ lint: venv
 	$(PY) -m ruff check harness emulators examples tests tools
 	$(PY) tools/cite_docs.py --check
 	cd nav && $(CARGO) fmt --check
-	cd nav && $(CARGO) clippy --release --locked --all-targets -- -D warnings
+	cd nav && $(CARGO) clippy --release --locked --all-targets --features bench -- -D warnings
 	cd kernels && $(CARGO) fmt --check
 	cd kernels && $(CARGO) clippy --release --locked --all-targets -- -D warnings
 

@@ -146,8 +146,8 @@ def lockstep_speed(tmp: Path) -> list[dict]:
 
 
 def criterion() -> str:
-    r = subprocess.run(["cargo", "bench", "--locked", "--bench", "localize"], cwd=REPO / "nav",
-                       capture_output=True, text=True)
+    r = subprocess.run(["cargo", "bench", "--locked", "--features", "bench", "--bench", "localize"],
+                       cwd=REPO / "nav", capture_output=True, text=True)
     m = re.findall(r"time:\s+\[([^\]]+)\]", r.stdout)
     return m[0] if m else f"(criterion did not report: {r.stderr[-300:]})"
 
