@@ -36,7 +36,6 @@ import subprocess
 import sys
 import tempfile
 import time
-import tty
 from collections.abc import Callable
 from pathlib import Path
 
@@ -47,16 +46,14 @@ sys.path.insert(0, str(REPO_ROOT / "tools"))
 import numpy as np  # noqa: E402
 from load import Load  # noqa: E402
 from pymavlink.dialects.v20 import common as mavlink  # noqa: E402
+from rt_alone import PERIOD_MS, emitter_alone, jitter, nothing  # noqa: E402
 
-from emulators import ptyworkers  # noqa: E402
-from emulators.emitter import Emitter, unpace  # noqa: E402
+from emulators.emitter import unpace  # noqa: E402
 from harness.fixtures import DEFAULT_NAV, REPO, find_scenario  # noqa: E402
 from harness.rig import Rig  # noqa: E402
 from harness.run import RunOptions, run_scenario  # noqa: E402
 from harness.scenario import Scenario  # noqa: E402
 
-PERIOD_MS = 25.0  # 40 Hz
-MD_ECHO = b"MD0000108000000\n"  # what rt_reader.py counts as a scan's first line
 ATTITUDE_HZ = 100.0  # the stub's companion rate (emulators/pixhawk/streams.py)
 READER = f"{sys.executable} {REPO / 'tools' / 'rt_reader.py'} --lidar-h {{lidar_h}} " \
          "--mavlink {mavlink} --out {workdir}/stamps.json"
@@ -134,15 +131,6 @@ def _stamping(tap: Callable | None, stamp: Callable[[bytes, int], None]) -> Call
     return wrapped
 
 
-def _jitter(stamps: list[int], nominal_ms: float) -> dict:
-    p = np.diff(np.asarray(stamps, dtype=np.int64)) / 1e6
-    if not len(p):
-        return {"jitter_p50_ms": math.nan, "jitter_p99_ms": math.nan, "jitter_max_ms": math.nan}
-    dev = np.abs(p - nominal_ms)
-    return {"jitter_p50_ms": float(np.median(dev)), "jitter_p99_ms": float(np.percentile(dev, 99)),
-            "jitter_max_ms": float(dev.max())}
-
-
 def _rate_hz(stamps: list[int]) -> float:
     return (len(stamps) - 1) / ((stamps[-1] - stamps[0]) / 1e9) if len(stamps) > 1 else math.nan
 
@@ -195,7 +183,7 @@ def measure(path: str, load: str, tmp: Path) -> dict:
     reader = READER + (" --fifo" if client_fifo else "")
     nav = f"chrt -f 1 {DEFAULT_NAV}" if client_fifo and _chrt_permitted() else None
     loadavg = os.getloadavg()[0]
-    with Load(procs=1) if load == "load" else _nothing():
+    with Load(procs=1) if load == "load" else nothing():
         floor = subprocess.Popen([sys.executable, str(REPO / "tools" / "rt_reader.py"), "--floor",
                                   "--out", str(out / "floor.json")])
         try:
@@ -210,8 +198,8 @@ def measure(path: str, load: str, tmp: Path) -> dict:
     for name in env:
         os.environ.pop(name)
     stamps = json.loads((out / "reader" / "nav" / "stamps.json").read_text())
-    reader = _jitter(stamps["scans"], PERIOD_MS)
-    written = _jitter(probe.scans, PERIOD_MS)
+    reader = jitter(stamps["scans"], PERIOD_MS)
+    written = jitter(probe.scans, PERIOD_MS)
     att = _rate_hz(stamps["attitudes"])
     row = {
         "path": path, "load": load, "passed": res.passed,
@@ -233,64 +221,6 @@ def measure(path: str, load: str, tmp: Path) -> dict:
           f"{row['priority']}; load average {loadavg:.1f}, bare sleeper p99 "
           f"{row['floor_p99_ms']:.2f} ms)", flush=True)
     return row
-
-
-def emitter_alone(priority: str, load: str, tmp: Path, seconds: float = 10.0) -> dict:
-    """The emitter with nothing else to do: a scan-sized message every 25 ms, handed over 200 ms
-    ahead of its time (so that this thread's own lateness does not count), written to a pty
-    whose other end `rt_reader.py` reads (in SCHED_FIFO 1 with `priority` fifo). What the
-    emitter itself keeps, apart from the loop's work."""
-    master, slave = os.openpty()
-    tty.setraw(slave)
-    os.set_blocking(master, False)
-    out = tmp / f"alone-{priority}-{load}.json"
-    msg = MD_ECHO + b"99b\n" + b"0" * 3200 + b"\n\n"
-    os.environ["HIL_EMITTER_PRIORITY"] = "fifo" if priority == "tuned" else priority
-    workers = ptyworkers.raise_workers("fifo" if priority == "tuned" else None)
-    with Load(procs=1) if load == "load" else _nothing():
-        reader = subprocess.Popen([sys.executable, str(REPO / "tools" / "rt_reader.py"), "--lidar-h",
-                                   os.ttyname(slave), "--out", str(out)]
-                                  + (["--fifo"] if priority != "normal" else []))
-        emitter = Emitter(lambda t: t).start()
-        written: list[int] = []
-        emitter.on_written = lambda key, data, t: written.append(t)
-        try:
-            time.sleep(0.5)  # the reader opens the pty
-            t0 = time.monotonic() + 0.1
-            count = int(seconds / 0.025)
-            for k in range(count):
-                due = t0 + k * 0.025
-                time.sleep(max(0.0, due - 0.2 - time.monotonic()))
-                emitter.submit("scan", master, msg, due)
-            # Past the last one's time: `finish` would write what still waits at once.
-            time.sleep(max(0.0, t0 + count * 0.025 - time.monotonic()))
-        finally:
-            got = emitter.priority + ("" if not workers.workers else f", {workers.describe()}")
-            emitter.finish("scan")
-            emitter.stop()
-            workers.restore()
-            reader.terminate()
-            reader.wait()
-            os.environ.pop("HIL_EMITTER_PRIORITY")
-            os.close(master)
-            os.close(slave)
-    stamps = json.loads(out.read_text())
-    row = {"priority": f"{got}; reader {stamps['priority']}", "load": load,
-           "scans": len(stamps["scans"]), **_jitter(stamps["scans"], PERIOD_MS),
-           "written_jitter_p99_ms": _jitter(written, PERIOD_MS)["jitter_p99_ms"]}
-    print(f"  emitter alone, {priority:6s} {load:4s}: jitter (reader) p50 {row['jitter_p50_ms']:.3f} "
-          f"p99 {row['jitter_p99_ms']:.3f} max {row['jitter_max_ms']:.2f} ms, written p99 "
-          f"{row['written_jitter_p99_ms']:.3f} ms ({row['priority']}; load average "
-          f"{os.getloadavg()[0]:.1f})", flush=True)
-    return row
-
-
-class _nothing:
-    def __enter__(self) -> None:
-        return None
-
-    def __exit__(self, *exc: object) -> None:
-        return None
 
 
 def run_all(tmp: Path, paths: tuple[str, ...] = tuple(PATHS), loads: tuple[str, ...] = LOADS,
