@@ -49,15 +49,23 @@ lint: venv
 test-nav: nav
 	cd nav && $(CARGO) test --release --locked
 
-# In parallel, one worker per core; a file's tests stay on one worker (module fixtures fly once).
+# In parallel, a worker per core and one more: a part of the suite waits on the wall (real-time
+# flights, time-outs), which the extra worker fills. A file's tests stay on one worker (module
+# fixtures fly once).
+PYTEST_WORKERS ?= $(shell echo $$(( $$(nproc 2>/dev/null || echo 1) + 1 )))
 test-py: venv nav
-	HIL_KERNEL=require $(PY) -m pytest -q -n auto --dist loadfile
+	HIL_KERNEL=require $(PY) -m pytest -q -n $(PYTEST_WORKERS) --dist loadfile
 
-test: lint test-nav test-py
+# The environment and the programs side by side (pip mostly waits on downloads while cargo
+# compiles), the lints, then the Rust tests beside the Python suite for the same reason.
+test:
+	$(MAKE) --no-print-directory -j2 --output-sync=line venv nav
+	$(MAKE) --no-print-directory lint
+	$(MAKE) --no-print-directory -j2 --output-sync=line test-nav test-py
 
 # The same Python suite with every core kept busy, as on a shared CI machine.
 test-load: venv nav
-	HIL_KERNEL=require $(PY) tools/load.py -- $(PY) -m pytest -q -n auto --dist loadfile
+	HIL_KERNEL=require $(PY) tools/load.py -- $(PY) -m pytest -q -n $(PYTEST_WORKERS) --dist loadfile
 
 # The main job: fly the office loop with the reference navigator in lockstep, print the verdict
 # and the paths of the report, the PNG and the MCAP recording.

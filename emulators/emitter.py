@@ -54,8 +54,9 @@ BUSY = -1  # `Emitter._target` while the thread is writing
 # SCHED_FIFO priorities where the machine permits them: the emitter's thread by default
 # (`HIL_EMITTER_PRIORITY=normal` declines), the loop's thread only when asked
 # (`HIL_LOOP_PRIORITY=fifo`: it then takes the CPU it needs from normal work, the navigator's
-# included). The emitter is above the loop, so it preempts it at a deadline.
-EMITTER_PRIORITY, LOOP_PRIORITY = 2, 1
+# included). The emitter is above the loop, so it preempts it at a deadline, and above the
+# kernel's pty workers when those are raised (emulators/ptyworkers.py).
+EMITTER_PRIORITY, LOOP_PRIORITY = 3, 1
 
 Written = Callable[[Hashable, bytes, int], None]  # key, the bytes, monotonic_ns after writing
 

@@ -24,7 +24,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 PROC = Path("/proc")
-PRIORITY = 3  # above the emitter's thread (2): a delivery is short and must not wait for it
+PRIORITY = 2  # between the emitter's thread (3), which other unbound work (a file's writeback) must
+# not delay, and the loop's and a client's (1), which must not delay a delivery
 _PF_KTHREAD = 0x00200000  # task flag of a kernel thread (/proc/PID/stat field 9)
 
 
