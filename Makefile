@@ -46,8 +46,10 @@ lint: venv
 	cd kernels && $(CARGO) fmt --check
 	cd kernels && $(CARGO) clippy --release --locked --all-targets -- -D warnings
 
+# Beside pytest under `make -j2` the jobserver's descriptors are not passed on, and rustdoc
+# warns of the MAKEFLAGS that still name them: cargo keeps its own parallelism instead.
 test-nav: nav
-	cd nav && $(CARGO) test --release --locked
+	cd nav && MAKEFLAGS= $(CARGO) test --release --locked
 
 # In parallel, a worker per core and one more: a part of the suite waits on the wall (real-time
 # flights, time-outs), which the extra worker fills. A file's tests stay on one worker (module
