@@ -28,6 +28,7 @@ asserted: it prints, and with `--write` replaces its section of docs/BENCHMARKS.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
 import json
 import math
@@ -46,7 +47,7 @@ sys.path.insert(0, str(REPO_ROOT / "tools"))
 import numpy as np  # noqa: E402
 from load import Load  # noqa: E402
 from pymavlink.dialects.v20 import common as mavlink  # noqa: E402
-from rt_alone import PERIOD_MS, emitter_alone, jitter, nothing  # noqa: E402
+from rt_alone import PERIOD_MS, emitter_alone, jitter  # noqa: E402
 
 from emulators.emitter import unpace  # noqa: E402
 from harness.fixtures import DEFAULT_NAV, REPO, find_scenario  # noqa: E402
@@ -183,7 +184,7 @@ def measure(path: str, load: str, tmp: Path) -> dict:
     reader = READER + (" --fifo" if client_fifo else "")
     nav = f"chrt -f 1 {DEFAULT_NAV}" if client_fifo and _chrt_permitted() else None
     loadavg = os.getloadavg()[0]
-    with Load(procs=1) if load == "load" else nothing():
+    with Load(procs=1) if load == "load" else contextlib.nullcontext():
         floor = subprocess.Popen([sys.executable, str(REPO / "tools" / "rt_reader.py"), "--floor",
                                   "--out", str(out / "floor.json")])
         try:

@@ -5,6 +5,7 @@ to the reader adds (with the pty workers raised or not: emulators/ptyworkers.py)
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import os
@@ -37,8 +38,9 @@ def jitter(stamps: list[int], nominal_ms: float) -> dict:
 def emitter_alone(priority: str, load: str, tmp: Path, seconds: float = 10.0) -> dict:
     """The emitter with nothing else to do: a scan-sized message every 25 ms, handed over 200 ms
     ahead of its time (so that this thread's own lateness does not count), written to a pty
-    whose other end `rt_reader.py` reads (in SCHED_FIFO 1 with `priority` fifo). What the
-    emitter itself keeps, apart from the loop's work."""
+    whose other end `rt_reader.py` reads (in SCHED_FIFO 1 unless `priority` is normal; "tuned"
+    raises the kernel's pty workers too). What the emitter itself keeps, apart from the loop's
+    work."""
     master, slave = os.openpty()
     tty.setraw(slave)
     os.set_blocking(master, False)
@@ -46,7 +48,10 @@ def emitter_alone(priority: str, load: str, tmp: Path, seconds: float = 10.0) ->
     msg = MD_ECHO + b"99b\n" + b"0" * 3200 + b"\n\n"
     os.environ["HIL_EMITTER_PRIORITY"] = "fifo" if priority == "tuned" else priority
     workers = ptyworkers.raise_workers("fifo" if priority == "tuned" else None)
-    with Load(procs=1) if load == "load" else nothing():
+    with contextlib.ExitStack() as undo:
+        undo.callback(workers.restore)
+        if load == "load":
+            undo.enter_context(Load(procs=1))
         reader = subprocess.Popen([sys.executable, str(REPO / "tools" / "rt_reader.py"), "--lidar-h",
                                    os.ttyname(slave), "--out", str(out)]
                                   + (["--fifo"] if priority != "normal" else []))
@@ -67,7 +72,6 @@ def emitter_alone(priority: str, load: str, tmp: Path, seconds: float = 10.0) ->
             got = emitter.priority + ("" if not workers.workers else f", {workers.describe()}")
             emitter.finish("scan")
             emitter.stop()
-            workers.restore()
             reader.terminate()
             reader.wait()
             os.environ.pop("HIL_EMITTER_PRIORITY")
@@ -83,10 +87,3 @@ def emitter_alone(priority: str, load: str, tmp: Path, seconds: float = 10.0) ->
           f"{os.getloadavg()[0]:.1f})", flush=True)
     return row
 
-
-class nothing:
-    def __enter__(self) -> None:
-        return None
-
-    def __exit__(self, *exc: object) -> None:
-        return None
