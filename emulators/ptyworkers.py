@@ -12,7 +12,7 @@ work item then runs at that priority. So the harness does it only when asked
 (`HIL_PTY_WORKERS=fifo`), only where permitted (root or CAP_SYS_NICE), and puts each thread back
 as it found it when the run ends (also at interpreter exit, should the run not end cleanly; a
 SIGKILL leaves them raised until the kernel retires them). A worker the kernel starts during the
-run is not raised.
+run is raised within a second (a thread looks for new ones while the run lasts).
 """
 
 from __future__ import annotations
@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 PROC = Path("/proc")
+WATCH_S = 1.0  # how often a run looks for workers the kernel started since
 PRIORITY = 2  # between the emitter's thread (3), which other unbound work (a file's writeback) must
 # not delay, and the loop's and a client's (1), which must not delay a delivery
 _PF_KTHREAD = 0x00200000  # task flag of a kernel thread (/proc/PID/stat field 9)
@@ -76,13 +77,43 @@ class Raised:
 
     workers: list[Worker] = field(default_factory=list)
     refused: int = 0  # threads the machine did not let us raise
+    _stop: threading.Event = field(default_factory=threading.Event)
+    _watcher: threading.Thread | None = None
 
     def describe(self) -> str:
         if not self.workers:
             return "pty workers normal" + (" (not permitted)" if self.refused else "")
         return f"pty workers SCHED_FIFO {PRIORITY} ({len(self.workers)} raised)"
 
+    def raise_normal(self) -> int:
+        """Raise every unbound worker now at normal priority; how many were."""
+        raised = 0
+        for w in unbound_workers():
+            try:
+                os.sched_setscheduler(w.pid, os.SCHED_FIFO, os.sched_param(PRIORITY))
+            except OSError:
+                self.refused += 1
+                continue
+            with _lock:
+                self.workers.append(w)
+            raised += 1
+        return raised
+
+    def watch(self, interval_s: float | None = None) -> None:
+        """Until `restore`, raise every `interval_s` (`WATCH_S`) the workers the kernel has
+        started since (or that another run put back meanwhile)."""
+        every = WATCH_S if interval_s is None else interval_s
+
+        def look() -> None:
+            while not self._stop.wait(every):
+                self.raise_normal()
+        self._watcher = threading.Thread(target=look, name="pty-workers", daemon=True)
+        self._watcher.start()
+
     def restore(self) -> None:
+        self._stop.set()
+        if self._watcher is not None and self._watcher is not threading.current_thread():
+            self._watcher.join()
         with _lock:
             workers, self.workers = self.workers, []
             if self in _outstanding:
@@ -107,14 +138,10 @@ def raise_workers(ask: str | None) -> Raised:
     raised = Raised()
     if ask != "fifo" or not hasattr(os, "SCHED_FIFO"):
         return raised
-    for w in unbound_workers():
-        try:
-            os.sched_setscheduler(w.pid, os.SCHED_FIFO, os.sched_param(PRIORITY))
-            raised.workers.append(w)
-        except OSError:
-            raised.refused += 1
     with _lock:
         _outstanding.append(raised)
+    if raised.raise_normal():
+        raised.watch()  # where none could be raised, later ones will not be either
     return raised
 
 

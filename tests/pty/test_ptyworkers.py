@@ -5,6 +5,7 @@ raising them shortens a delivery is a benchmark (tools/bench_realtime.py, the `t
 from __future__ import annotations
 
 import os
+import time
 
 import pytest
 
@@ -63,6 +64,23 @@ def test_raised_workers_run_in_fifo_until_restored():
     assert set(policies(workers).values()) <= {os.SCHED_OTHER}
     raised.restore()  # a second time does nothing
     assert raised.workers == []
+
+
+def test_a_worker_back_at_normal_priority_is_raised_again_while_the_run_lasts(monkeypatch):
+    monkeypatch.setattr(ptyworkers, "WATCH_S", 0.02)
+    raised = raised_or_skip()
+    try:
+        # As a worker the kernel started after the run began, or one another run put back.
+        w = raised.workers[0]
+        os.sched_setscheduler(w.pid, os.SCHED_OTHER, os.sched_param(0))
+        deadline = time.monotonic() + 10.0
+        while os.sched_getscheduler(w.pid) != os.SCHED_FIFO:
+            assert time.monotonic() < deadline, "the watcher never raised it again"
+            time.sleep(0.01)
+    finally:
+        raised.restore()
+    assert os.sched_getscheduler(w.pid) == os.SCHED_OTHER
+    assert raised._watcher is not None and not raised._watcher.is_alive()
 
 
 def test_a_reused_pid_is_left_alone():
