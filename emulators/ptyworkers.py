@@ -71,7 +71,7 @@ def unbound_workers() -> list[Worker]:
     return found
 
 
-@dataclass
+@dataclass(eq=False)  # one run's record: found in `_outstanding` by identity, not by its fields
 class Raised:
     """The workers raised for one run; `restore` puts them back (once)."""
 
