@@ -124,7 +124,8 @@ def _plain(a: object, dtype: type, shape: tuple[int, ...]) -> bool:
 
 
 def _refuse(what: str, arrays: dict[str, tuple[object, type, tuple[int, ...]]]) -> None:
-    """Raise naming the first of `arrays` the kernel cannot take, and what it wanted."""
+    """Raise naming the first of `arrays` the kernel cannot take, and what it wanted; nothing
+    if it can take them all."""
     for name, (a, dtype, shape) in arrays.items():
         if not _plain(a, dtype, shape):
             got = f"{a.dtype} {a.shape}" if isinstance(a, np.ndarray) else type(a).__name__
@@ -144,14 +145,11 @@ def scan_revolution(world: int, rows: np.ndarray, t0: float, offsets: np.ndarray
     directions' normalization of `cast_rays`, the cast and `scan_codes` give, bit for bit."""
     assert LIB is not None, "check available() first"
     n = len(offsets)
-    if not (_plain(rows, np.float64, (-1, 7)) and len(rows) >= 2
-            and _plain(offsets, np.float64, (n,)) and _plain(beams, np.float64, (n, 3))
-            and _plain(normal, np.float64, (n,)) and _plain(dist, np.int64, (-1,))
-            and _plain(inten, np.int64, (-1,)) and min(len(dist), len(inten)) >= n):
-        _refuse("scan_revolution", {
-            "rows": (rows, np.float64, (-1, 7)), "offsets": (offsets, np.float64, (n,)),
-            "beams": (beams, np.float64, (n, 3)), "the draws": (normal, np.float64, (n,)),
-            "dist": (dist, np.int64, (-1,)), "inten": (inten, np.int64, (-1,))})
+    _refuse("scan_revolution", {
+        "rows": (rows, np.float64, (-1, 7)), "offsets": (offsets, np.float64, (n,)),
+        "beams": (beams, np.float64, (n, 3)), "the draws": (normal, np.float64, (n,)),
+        "dist": (dist, np.int64, (-1,)), "inten": (inten, np.int64, (-1,))})
+    if len(rows) < 2 or min(len(dist), len(inten)) < n:
         raise ValueError(f"scan_revolution: {len(rows)} history rows (2 or more wanted) or "
                          f"outputs of {len(dist)} and {len(inten)} for {n} beams")
     LIB.hil_scan_revolution(world, rows.ctypes.data, len(rows), t0, offsets.ctypes.data,
