@@ -160,3 +160,19 @@ def test_fields_of_a_message_frame_to_its_bytes() -> None:
     mav = mavlink.MAVLink(None, srcSystem=1, srcComponent=1)
     assert fields.msg_id == mavlink.MAVLINK_MSG_ID_HEARTBEAT
     assert framer(fields.cls).frame(0, 1, 1, fields.values) == msg.pack(mav)
+
+
+def test_frames_are_checked_by_the_compiled_crc() -> None:
+    # pymavlink falls back to a pure-Python CRC without fastcrc, at 4 us a frame: a lockstep
+    # flight frames some 30 000 of them (docs/BENCHMARKS.md, lockstep).
+    assert mavlink.mcrf4xx is not None, "fastcrc is not installed (pyproject.toml)"
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.binary(max_size=300), st.integers(0, 0xFFFF))
+def test_the_compiled_crc_is_the_pure_python_one(data: bytes, start: int) -> None:
+    slow, fast = mavlink._x25crc_slow(), mavlink._x25crc_fast()
+    slow.crc = fast.crc = start
+    slow.accumulate(data)
+    fast.accumulate(data)
+    assert fast.crc == slow.crc
