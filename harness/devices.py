@@ -83,21 +83,24 @@ class DeviceGate:
         self._wall = wall
         self._wall0: float | None = None
 
-    def _scanner_ready(self, dev: ScipDevice, required: bool, awaits_reopen: bool) -> bool:
+    def _scanner_ready(self, dev: ScipDevice, required: bool | None, awaits_reopen: bool) -> bool:
+        """`required` None: the vertical scanner's, required within its grace (the wall clock is
+        read only here, at the end: every instant of a lockstep batch asks `ready()`)."""
         if dev.streaming or not dev.port.is_open:
             return True  # streaming, or unplugged by a fault (its time must run)
         if dev.error_code is not None or dev.stalled_until > dev.clock.now:
             return True  # a fault keeps it from streaming; holding time would never end it
         if dev.port.plugs > 1 and dev.port.connects_this_plug == 0:
             return not awaits_reopen  # back after an unplug, not opened again yet
+        if required is None:
+            required = self._wall() - self._wall0 < VERTICAL_GRACE_S
         return not required and dev.port.connects == 0
 
     def ready(self) -> bool:
         if self._wall0 is None:
             self._wall0 = self._wall()
-        v_required = self._wall() - self._wall0 < VERTICAL_GRACE_S
         return (self._scanner_ready(self.lidar_h, True, True)
-                and self._scanner_ready(self.lidar_v, v_required, False)
+                and self._scanner_ready(self.lidar_v, None, False)
                 and self.stub.links[0].link.port.connected)
 
     def ready_until(self) -> float:

@@ -19,6 +19,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import foxglove
 import numpy as np
 from foxglove_schemas_protobuf.Color_pb2 import Color
 from foxglove_schemas_protobuf.CubePrimitive_pb2 import CubePrimitive
@@ -31,9 +32,9 @@ from foxglove_schemas_protobuf.Quaternion_pb2 import Quaternion
 from foxglove_schemas_protobuf.SceneEntity_pb2 import SceneEntity
 from foxglove_schemas_protobuf.SceneUpdate_pb2 import SceneUpdate
 from foxglove_schemas_protobuf.Vector3_pb2 import Vector3
+from foxglove.mcap import MCAPCompression, MCAPWriteOptions
 from mcap.reader import make_reader
-from mcap.writer import CompressionType, Writer
-from mcap_protobuf.schema import register_schema
+from mcap_protobuf.schema import build_file_descriptor_set
 
 RAW_ENCODING = "application/octet-stream"
 # The topics a run writes (and `read_run` reads back).
@@ -45,6 +46,7 @@ EVENTS = "/events"
 SETPOINT = "/setpoint"
 STAMPS = "/estimate/stamps"  # one message at the end: each estimate's own stamp, each scan's time
 RAW_PREFIX = "/raw/"  # /raw/<link>/<rx|tx>
+ZSTD_LEVEL = 1
 
 
 def ns(t: float) -> int:
@@ -68,33 +70,40 @@ def packed_doubles(field: int, values: np.ndarray) -> bytes:
     return _varint(field << 3 | 2) + _varint(len(data)) + data
 
 
-def _quat(roll: float, pitch: float, yaw: float) -> Quaternion:
+def _wxyz(roll: float, pitch: float, yaw: float) -> tuple[float, float, float, float]:
     cr, sr = math.cos(roll / 2), math.sin(roll / 2)
     cp, sp = math.cos(pitch / 2), math.sin(pitch / 2)
     cy, sy = math.cos(yaw / 2), math.sin(yaw / 2)
-    return Quaternion(
-        w=cr * cp * cy + sr * sp * sy,
-        x=sr * cp * cy - cr * sp * sy,
-        y=cr * sp * cy + sr * cp * sy,
-        z=cr * cp * sy - sr * sp * cy,
-    )
+    return (cr * cp * cy + sr * sp * sy, sr * cp * cy - cr * sp * sy,
+            cr * sp * cy + sr * cp * sy, cr * cp * sy - sr * sp * cy)
+
+
+def _quat(roll: float, pitch: float, yaw: float) -> Quaternion:
+    w, x, y, z = _wxyz(roll, pitch, yaw)
+    return Quaternion(w=w, x=x, y=y, z=z)
 
 
 class Recorder:
     def __init__(self, path: str | Path, metadata: dict[str, dict[str, str]] | None = None) -> None:
         self.path = Path(path)
-        self._f = open(self.path, "wb")
-        self._w = Writer(self._f, compression=CompressionType.ZSTD)
-        self._w.start(profile="", library="orthonav-hil")
-        self._schemas: dict[str, int] = {}
-        self._channels: dict[str, int] = {}
-        self._seq: dict[str, int] = {}
+        # Foxglove's SDK writes the file (its MCAP writer is compiled: 4 us a message where the
+        # pure-Python writer took 8, and a run records some 26 000), in a context of its own so
+        # that runs in one process never share a channel. Compression on this thread: a
+        # lockstep run keeps to one core.
+        self._ctx = foxglove.Context()
+        options = MCAPWriteOptions(compression=MCAPCompression.Zstd, compression_level=ZSTD_LEVEL,
+                                   compression_threads=0, profile="")
+        try:
+            self._w = foxglove.open_mcap(self.path, allow_overwrite=True, context=self._ctx,
+                                         writer_options=options)
+        except OSError as e:  # the SDK's message does not name the file
+            raise type(e)(f"cannot write the recording {self.path}: {e}") from None
+        self._schemas: dict[str, foxglove.Schema] = {}
+        self._channels: dict[str, object] = {}
         self._finished = False
         self.messages = 0
-        self._raw_seq = 0  # one sequence across all raw channels: replay needs their interleaving
-        self._raw_channels: dict[tuple[str, str], int] = {}
         for name, data in (metadata or {}).items():
-            self._w.add_metadata(name, data)
+            self._w.write_metadata(name, data)
         self._pose_msg = PoseInFrame(pose=Pose(position=Vector3(), orientation=Quaternion()))
         self._scan_msg = LaserScan()
         self._scan_msg.pose.orientation.w = 1.0
@@ -102,56 +111,52 @@ class Recorder:
 
     # --- channels ----------------------------------------------------------------------------
 
-    def _proto_channel(self, topic: str, msg: object) -> int:
+    def _channel(self, topic: str, encoding: str, schema: foxglove.Schema | None) -> object:
+        # The context's own channel constructor: the SDK's public `Channel` gives every channel
+        # a schema, and the raw links' bytes have none (schema id 0, as MCAP allows).
+        ch = self._ctx._create_channel(topic, message_encoding=encoding, schema=schema,
+                                       metadata=None)
+        self._channels[topic] = ch
+        return ch
+
+    def _proto_channel(self, topic: str, msg: object) -> object:
         ch = self._channels.get(topic)
         if ch is None:
             name = type(msg).DESCRIPTOR.full_name
-            sid = self._schemas.get(name)
-            if sid is None:
-                sid = register_schema(self._w, type(msg))
-                self._schemas[name] = sid
-            ch = self._w.register_channel(topic=topic, message_encoding="protobuf", schema_id=sid)
-            self._channels[topic] = ch
+            schema = self._schemas.get(name)
+            if schema is None:
+                schema = foxglove.Schema(
+                    name=name, encoding="protobuf",
+                    data=build_file_descriptor_set(type(msg)).SerializeToString())
+                self._schemas[name] = schema
+            ch = self._channel(topic, "protobuf", schema)
         return ch
 
-    def _plain_channel(self, topic: str, encoding: str) -> int:
+    def _plain_channel(self, topic: str, encoding: str) -> object:
         ch = self._channels.get(topic)
-        if ch is None:
-            ch = self._w.register_channel(topic=topic, message_encoding=encoding, schema_id=0)
-            self._channels[topic] = ch
-        return ch
+        return ch if ch is not None else self._channel(topic, encoding, None)
 
-    def _add(self, ch: int, topic: str, t: float, data: bytes) -> None:
-        if self._finished:
-            return
-        seq = self._seq.get(topic, 0)
-        self._seq[topic] = seq + 1
-        stamp = ns(t)
-        self._w.add_message(ch, log_time=stamp, publish_time=stamp, data=data, sequence=seq)
-        self.messages += 1
+    def _add(self, ch: object, t: float, data: bytes) -> None:
+        # Each channel numbers its messages from 1, and the file keeps them in the order they
+        # came: what `read_run` takes the raw links' interleaving from.
+        if not self._finished:
+            ch.log(data, ns(t))
+            self.messages += 1
 
     def proto(self, topic: str, t: float, msg: object) -> None:
-        self._add(self._proto_channel(topic, msg), topic, t, msg.SerializeToString())
+        self._add(self._proto_channel(topic, msg), t, msg.SerializeToString())
 
     def json(self, topic: str, t: float, doc: dict) -> None:
-        self._add(self._plain_channel(topic, "json"), topic, t, json.dumps(doc).encode())
+        self._add(self._plain_channel(topic, "json"), t, json.dumps(doc).encode())
 
     def raw(self, link: str, direction: str, t: float, data: bytes) -> None:
         """Bytes on a link, `direction` "rx" (into the device) or "tx" (out of the device)."""
-        if self._finished:
-            return
-        ch = self._raw_channels.get((link, direction))
-        if ch is None:
-            ch = self._plain_channel(f"/raw/{link}/{direction}", RAW_ENCODING)
-            self._raw_channels[(link, direction)] = ch
-        stamp = ns(t)
-        self._w.add_message(ch, log_time=stamp, publish_time=stamp, data=bytes(data), sequence=self._raw_seq)
-        self._raw_seq += 1
-        self.messages += 1
+        topic = f"{RAW_PREFIX}{link}/{direction}"
+        self._add(self._plain_channel(topic, RAW_ENCODING), t, bytes(data))
 
     def add_metadata(self, name: str, data: dict[str, str]) -> None:
         if not self._finished:
-            self._w.add_metadata(name, data)
+            self._w.write_metadata(name, data)
 
     # --- domain messages ------------------------------------------------------------------------
 
@@ -171,7 +176,7 @@ class Recorder:
         msg.frame_id, msg.start_angle, msg.end_angle = frame_id, start_angle, end_angle
         msg.timestamp.FromNanoseconds(ns(t))
         data = msg.SerializeToString() + packed_doubles(6, np.asarray(ranges, dtype=float))
-        self._add(self._proto_channel(topic, msg), topic, t, data)
+        self._add(self._proto_channel(topic, msg), t, data)
 
     def pose(self, topic: str, t: float, frame_id: str, xyz: Sequence[float],
              rpy: Sequence[float]) -> None:
@@ -181,7 +186,8 @@ class Recorder:
         msg.frame_id = frame_id
         p = msg.pose.position
         p.x, p.y, p.z = xyz
-        msg.pose.orientation.CopyFrom(_quat(*rpy))
+        q = msg.pose.orientation
+        q.w, q.x, q.y, q.z = _wxyz(*rpy)
         msg.timestamp.FromNanoseconds(ns(t))
         self.proto(topic, t, msg)
 
@@ -191,7 +197,8 @@ class Recorder:
         msg.parent_frame_id, msg.child_frame_id = parent, child
         p = msg.translation
         p.x, p.y, p.z = xyz
-        msg.rotation.CopyFrom(_quat(*rpy))
+        q = msg.rotation
+        q.w, q.x, q.y, q.z = _wxyz(*rpy)
         msg.timestamp.FromNanoseconds(ns(t))
         self.proto("/tf", t, msg)
 
@@ -219,9 +226,10 @@ class Recorder:
             return
         self._finished = True
         try:
-            self._w.finish()
+            self._w.close()
         finally:
-            self._f.close()
+            for ch in self._channels.values():
+                ch.close()
 
     def __enter__(self) -> Recorder:
         return self
@@ -234,7 +242,7 @@ class Recorder:
 class RawChunk:
     """Bytes on one link in one direction ("rx" into the device, "tx" out of it)."""
 
-    sequence: int  # one sequence across every link: the recorded interleaving
+    sequence: int  # the message's number on its channel (the file's order is the interleaving)
     link: str
     direction: str
     data: bytes
@@ -271,7 +279,9 @@ def read_run(path: str | Path) -> RunRecord:
         reader = make_reader(f)
         rec = RunRecord({m.name: dict(m.metadata) for m in reader.iter_metadata()},
                         poses={TRUTH: [], ESTIMATE: []})
-        for _schema, channel, msg in reader.iter_messages():
+        # In the file's order: the raw links' interleaving (older recordings numbered it across
+        # the links, in the same order).
+        for _schema, channel, msg in reader.iter_messages(log_time_order=False):
             topic = channel.topic
             if topic.startswith(RAW_PREFIX):
                 _, _, link, direction = topic.split("/")
@@ -286,7 +296,6 @@ def read_run(path: str | Path) -> RunRecord:
                 rec.faults.append((msg.log_time / 1e9, json.loads(msg.data)))
             elif topic == STAMPS:
                 rec.stamps = json.loads(msg.data)
-    rec.raw.sort(key=lambda c: c.sequence)
     for topic, rows in rec.poses.items():
         rec.poses[topic] = sorted(dict((r[0], r) for r in rows).values())  # time order, no repeats
     return rec

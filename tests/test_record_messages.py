@@ -1,10 +1,12 @@
 """The recorder fills one pose and one transform message anew for every sample (the truth
 sampler's rate), and appends a scan's ranges to the rest of its message packed: what it writes
-must be the bytes of a message built afresh."""
+must be the bytes of a message built afresh. Raw link bytes are schemaless and read back in the
+order they were written across links; two recorders open at once keep their channels apart."""
 
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from foxglove_schemas_protobuf.FrameTransform_pb2 import FrameTransform
 from foxglove_schemas_protobuf.LaserScan_pb2 import LaserScan
 from foxglove_schemas_protobuf.Pose_pb2 import Pose
@@ -14,7 +16,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 from mcap.reader import make_reader
 
-from harness.record import ESTIMATE, TRUTH, Recorder, _quat, ns
+from harness.record import ESTIMATE, RAW_ENCODING, TRUTH, Recorder, _quat, ns, read_run
 
 coord = st.one_of(st.sampled_from([0.0, -0.0]), st.floats(-50, 50))
 angle = st.one_of(st.sampled_from([0.0, -0.0]), st.floats(-4, 4))
@@ -72,3 +74,45 @@ def test_laser_scans_are_the_bytes_of_messages_built_whole(tmp_path_factory, sca
         msg.pose.orientation.w = 1.0
         want.append(msg.SerializeToString())
     assert got == want
+
+
+def test_raw_bytes_are_schemaless_and_read_back_in_written_order(tmp_path):
+    # Same instants on several links: only the file's order tells what came first.
+    written = [("lidar_h", "tx", 1.0, b"a"), ("mavlink", "tx", 1.0, b"b"), ("lidar_h", "rx", 1.0, b"c"),
+               ("mavlink", "tx", 0.5, b"d"), ("lidar_h", "tx", 1.0, b"e")]
+    with Recorder(tmp_path / "run.mcap", {"run": {"scenario": "x"}}) as rec:
+        for link, direction, t, data in written:
+            rec.raw(link, direction, t, data)
+    back = read_run(tmp_path / "run.mcap")
+    assert [(c.link, c.direction, c.t, c.data) for c in back.raw] == written
+    assert back.metadata == {"run": {"scenario": "x"}}
+    with open(tmp_path / "run.mcap", "rb") as f:
+        summary = make_reader(f).get_summary()
+    assert {c.message_encoding for c in summary.channels.values()} == {RAW_ENCODING}
+    assert {c.schema_id for c in summary.channels.values()} == {0}
+
+
+def test_two_recorders_at_once_keep_their_channels_apart(tmp_path):
+    with Recorder(tmp_path / "a.mcap") as a, Recorder(tmp_path / "b.mcap") as b:
+        a.raw("lidar_h", "tx", 0.0, b"to a")
+        b.raw("lidar_h", "tx", 0.0, b"to b")
+        a.pose(TRUTH, 1.0, "world", (1, 2, 3), (0, 0, 0))
+    assert [c.data for c in read_run(tmp_path / "a.mcap").raw] == [b"to a"]
+    assert [c.data for c in read_run(tmp_path / "b.mcap").raw] == [b"to b"]
+    assert len(read_run(tmp_path / "a.mcap").poses[TRUTH]) == 1
+    assert read_run(tmp_path / "b.mcap").poses[TRUTH] == []
+
+
+def test_nothing_is_written_after_finish_and_finish_twice_is_harmless(tmp_path):
+    rec = Recorder(tmp_path / "run.mcap")
+    rec.raw("lidar_h", "tx", 0.0, b"kept")
+    rec.finish()
+    rec.raw("lidar_h", "tx", 1.0, b"dropped")
+    rec.finish()
+    assert [c.data for c in read_run(tmp_path / "run.mcap").raw] == [b"kept"]
+
+
+def test_a_recording_that_cannot_be_written_names_its_path(tmp_path):
+    path = tmp_path / "missing" / "run.mcap"
+    with pytest.raises(FileNotFoundError, match=str(path)):
+        Recorder(path)

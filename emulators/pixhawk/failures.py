@@ -64,6 +64,9 @@ class FailureState:
 
     def corrupt_attitude(self, roll: float, pitch: float, yaw: float,
                          rates: list[float]) -> tuple[float, float, float, list[float]]:
+        if not self.active:  # no failure (200 messages a second): what the last line gives
+            self._stuck_att = None
+            return roll, pitch, yaw, rates
         kinds = {self.active.get("gyro"), self.active.get("accel")}
         if "garbage" in kinds:
             n = self.rng.normal(0.0, GARBAGE_ANGLE_STD, 3)

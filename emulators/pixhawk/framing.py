@@ -23,6 +23,14 @@ _CRC = struct.Struct("<H")
 _STX = 253  # MAVLink 2's start byte
 
 
+def _x25(data: bytes) -> int:
+    return mavlink.x25crc(data).crc
+
+
+# pymavlink's own CRC function, called without its accumulator object where fastcrc gives it one.
+_crc = mavlink.mcrf4xx or _x25
+
+
 class Framer:
     """One message type's frames: `frame(seq, src_system, src_component, values)` with the
     values in the order of the type's `fieldnames` (the `*_encode` arguments), trailing ones
@@ -64,7 +72,7 @@ class Framer:
                             self.msg_id & 0xFFFF, self.msg_id >> 16)
         body = head + payload
         # The CRC runs over the frame after its start byte, then the type's CRC extra.
-        return body + _CRC.pack(mavlink.x25crc(body[1:] + self.crc_extra).crc)
+        return body + _CRC.pack(_crc(body[1:] + self.crc_extra))
 
 
 @cache

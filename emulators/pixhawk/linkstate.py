@@ -3,6 +3,8 @@ harness reads. Below the stub and its helpers, so all of them can name these typ
 
 from __future__ import annotations
 
+import math
+
 from collections import Counter
 from dataclasses import dataclass, field
 
@@ -43,7 +45,18 @@ class LinkState:
         self.peers: set[tuple[int, int]] = set()
         self.intervals: dict[int, float] = {k: 1.0 / v for k, v in rates_hz.items()}
         self.next_due: dict[int, float] = {k: now for k in rates_hz}
+        self._first_due: float | None = None  # min(next_due), kept until next_due changes
         self.tx_counts: Counter = Counter()
+
+    def first_due(self) -> float:
+        """When the earliest stream message is due (inf with none); asked at every instant."""
+        if self._first_due is None:
+            self._first_due = min(self.next_due.values(), default=math.inf)
+        return self._first_due
+
+    def reschedule(self, msg_id: int, due: float) -> None:
+        self.next_due[msg_id] = due
+        self._first_due = None
 
     def transmit(self, data: bytes, now: float) -> None:
         """Bytes to the wire, through the filter if there is one."""
@@ -53,6 +66,7 @@ class LinkState:
             self.filter.out(data, now, self.link.send)
 
     def set_interval(self, msg_id: int, interval_s: float | None, now: float) -> None:
+        self._first_due = None
         if interval_s is None:
             self.intervals.pop(msg_id, None)
             self.next_due.pop(msg_id, None)

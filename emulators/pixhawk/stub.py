@@ -168,10 +168,9 @@ class PixhawkStub(LoopDevice):
     def next_event_time(self) -> float | None:
         best = self._next_heartbeat
         for lk in self.links:
-            if lk.next_due:
-                t = min(lk.next_due.values())
-                if t < best:
-                    best = t
+            t = lk.first_due()
+            if t < best:
+                best = t
         return best
 
     def advance(self, now: float) -> None:
@@ -187,7 +186,7 @@ class PixhawkStub(LoopDevice):
                     continue
                 interval = lk.intervals[msg_id]
                 nxt = due + interval
-                lk.next_due[msg_id] = nxt if nxt > now else now + interval
+                lk.reschedule(msg_id, nxt if nxt > now else now + interval)
                 self.send_message(lk, msg_id, now)
 
     # --- sending -------------------------------------------------------------------------------
