@@ -4,7 +4,6 @@ harness reads. Below the stub and its helpers, so all of them can name these typ
 from __future__ import annotations
 
 import math
-
 from collections import Counter
 from dataclasses import dataclass, field
 
