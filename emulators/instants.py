@@ -72,22 +72,28 @@ class InstantBatch:
         # every instant. An instant the batch runs is before every steady event, so those
         # devices have nothing due in it and its dispatch can pass them by.
         t_steady = None
-        live, version = [], loop.devices_version
+        live, flagged, version = [], [], loop.devices_version
+        members = self.members
         for d in devices:
             if id(d) not in self.steady:
                 live.append(d)
+                flagged.append((d, id(d) in members))
             elif (u := d.next_event_time()) is not None and (t_steady is None or u < t_steady):
                 t_steady = u
-        members, ahead, runner = self.members, self.ahead, self.runner
+        ahead, runner = self.ahead, self.runner
         planned = ahead is None
+        # True after the runner's planned steps: `unobserved()` was true before them and stays
+        # so up to `horizon()`, which bounded them (no crash, no landing, no byte read).
+        still = False
         try:
-            while not loop.holding and self.unobserved() and loop.devices_version == version:
+            while not loop.holding and (still or self.unobserved()) and loop.devices_version == version:
+                still = False
                 t_member, t_other, first, t_next = None, t_steady, None, math.inf
-                for d in live:
+                for d, mine in flagged:
                     u = d.next_event_time()
                     if u is None:
                         continue
-                    if id(d) in members:
+                    if mine:
                         if t_member is None or u < t_member:
                             if t_member is not None:
                                 t_next = t_member
@@ -107,6 +113,7 @@ class InstantBatch:
                     if taken:
                         loop.clock.now = max(loop.clock.now, last)
                         loop.stats.events += taken
+                        still = True
                         continue
                 loop.clock.now = max(loop.clock.now, t_member)
                 loop.dispatch(live)
