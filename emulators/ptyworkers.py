@@ -13,6 +13,11 @@ work item then runs at that priority. So the harness does it only when asked
 as it found it when the run ends (also at interpreter exit, should the run not end cleanly; a
 SIGKILL leaves them raised until the kernel retires them). A worker the kernel starts during the
 run is raised within a second (a thread looks for new ones while the run lasts).
+
+For a lockstep benchmark on one core, `unbound_work_on` confines the same work to that core:
+left to the kernel, the worker runs on the other, idle core, and every delivery then costs two
+wake-ups across cores (about 30 us of CPU each on a virtual machine, where a wake-up on the
+same core costs 2), which the benchmark would count as the harness's and the navigator's.
 """
 
 from __future__ import annotations
@@ -20,10 +25,14 @@ from __future__ import annotations
 import atexit
 import os
 import threading
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
 PROC = Path("/proc")
+# Where the kernel's unbound workqueues may run (every unbound workqueue's, a machine setting).
+UNBOUND_CPUMASK = Path("/sys/devices/virtual/workqueue/cpumask")
 WATCH_S = 1.0  # how often a run looks for workers the kernel started since
 PRIORITY = 2  # between the emitter's thread (3), which other unbound work (a file's writeback) must
 # not delay, and the loop's and a client's (1), which must not delay a delivery
@@ -145,7 +154,46 @@ def raise_workers(ask: str | None) -> Raised:
     return raised
 
 
+def cpumask(cpus: set[int]) -> str:
+    """The kernel's text of a CPU mask: hexadecimal, in comma-separated groups of 32 bits."""
+    bits = sum(1 << c for c in cpus)
+    groups = []
+    while True:
+        groups.append(f"{bits & 0xFFFFFFFF:08x}")
+        bits >>= 32
+        if not bits:
+            break
+    return ",".join(reversed(groups)).lstrip("0") or "0"
+
+
+_masks_to_restore: list[tuple[Path, str]] = []
+
+
+@contextmanager
+def unbound_work_on(cpus: set[int], path: Path = UNBOUND_CPUMASK) -> Iterator[bool]:
+    """While the block runs, the kernel's unbound work on `cpus` only, where permitted (root);
+    yields whether it is. The mask is put back as it was after the block, or at interpreter
+    exit should the block not end."""
+    try:
+        before = path.read_text().strip()
+        path.write_text(cpumask(cpus))
+    except OSError:
+        yield False
+        return
+    _masks_to_restore.append((path, before))
+    try:
+        yield True
+    finally:
+        _masks_to_restore.remove((path, before))
+        path.write_text(before)
+
+
 @atexit.register
 def _restore_all() -> None:
     for raised in list(_outstanding):
         raised.restore()
+    for path, mask in reversed(_masks_to_restore):
+        try:
+            path.write_text(mask)
+        except OSError:
+            pass

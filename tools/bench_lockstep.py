@@ -3,7 +3,7 @@ navigator and print wall seconds, simulated seconds, CPU seconds and the speed f
 (medians), then the ray-casting cost of one 1081-beam scan against a 200-wall building.
 
 `python tools/bench_lockstep.py [-n 3] [--scenario office_loop] [--nav PATH] [--no-pin]
-[--baseline [COMMIT]]`
+[--workqueue-anywhere] [--baseline [COMMIT]]`
 
 Every flight is a process of its own (this script run again with `-n 1 --child`), as `hil run`
 and every flight of a battery is: its first flight pays what is imported lazily (matplotlib for
@@ -16,7 +16,13 @@ of this script flies the same scenario, with the same navigator binary, alternat
 checkout's flights so both see the same machine.
 
 By default the process and the navigator it starts are pinned to one CPU (the first this process
-may use), so the figure includes the navigator's own cost, as on a one-core machine. Wall time
+may use), so the figure includes the navigator's own cost, as on a one-core machine. A third
+party carries every byte between them: the kernel's unbound workqueue worker that delivers a
+pty's writes, which the kernel runs on whichever core is idle, the other one. So where permitted
+(root) each flight is flown twice in a row, the second time with that work confined to the
+same CPU (`emulators/ptyworkers.py`, `unbound_work_on`; the machine's mask is put back after),
+and both figures are printed: the flight with all its work on one core, and the flight as the
+machine runs it by default. Wall time
 is measured two ways: the whole run (`run_scenario`: set-up, flight, judge, report, PNG) and the
 flight alone (the session's drive loop). CPU three ways: the run's (`run_scenario`, in the
 flight's process), the navigator's, and the flight's whole process (start-up and imports too,
@@ -35,6 +41,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from contextlib import nullcontext
 from pathlib import Path
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
@@ -42,6 +49,7 @@ sys.path.insert(0, str(REPO_ROOT))  # run as a script from the checkout
 
 import numpy as np  # noqa: E402
 
+from emulators import ptyworkers  # noqa: E402
 from harness import session as session_mod  # noqa: E402
 from harness.fixtures import DEFAULT_NAV, ORTHONAV, find_scenario  # noqa: E402
 from harness.frames import MOUNT_H  # noqa: E402
@@ -175,22 +183,28 @@ def medians(rows: list[dict]) -> dict:
 
 
 def compare(name: str, runs: int, nav: str | None, tree: Path | None, tmp: Path,
-            report: bool = True) -> tuple[dict, dict]:
+            report: bool = True, confine: tuple[int, ...] | None = None,
+            ) -> tuple[dict, dict, dict, dict]:
     """Medians of `runs` flights of `name` by this checkout and (with `tree`) by the baseline,
-    alternating: (now, baseline)."""
+    alternating: (now, baseline). With `confine` (a CPU), each flight is flown a second time
+    with the kernel's unbound work confined to that CPU (ptyworkers.unbound_work_on), next to
+    the first: (now, baseline, now confined, baseline confined); empty where not flown or not
+    permitted."""
     nav_bin = str(ORTHONAV) if nav is None else nav.split()[0]
-    now_rows, base_rows = [], []
+    rows: dict[tuple[str, bool], list[dict]] = {}
+    sides = [("now", REPO_ROOT)] + ([("baseline", tree)] if tree is not None else [])
     for i in range(runs):
-        r = fly_process(REPO_ROOT, name, nav_bin)
-        now_rows.append(r)
-        if report:
-            _print_run("now", i, r)
-        if tree is not None:
-            b = fly_process(tree, name, nav_bin)
-            base_rows.append(b)
-            if report:
-                _print_run("baseline", i, b)
-    return medians(now_rows), medians(base_rows)
+        for confined in (False, True) if confine is not None else (False,):
+            with ptyworkers.unbound_work_on(set(confine or ())) if confined else nullcontext(True) as ok:
+                if not ok:
+                    continue
+                for label, side in sides:
+                    r = fly_process(side, name, nav_bin)
+                    rows.setdefault((label, confined), []).append(r)
+                    if report:
+                        _print_run(label + (", kernel work confined" if confined else ""), i, r)
+    return (medians(rows.get(("now", False), [])), medians(rows.get(("baseline", False), [])),
+            medians(rows.get(("now", True), [])), medians(rows.get(("baseline", True), [])))
 
 
 def _print_run(label: str, i: int, r: dict) -> None:
@@ -208,6 +222,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--nav", help=f"navigator binary (default {ORTHONAV})")
     ap.add_argument("--no-pin", action="store_true", help="do not pin to one CPU")
     ap.add_argument("--no-raycast", action="store_true")
+    ap.add_argument("--workqueue-anywhere", action="store_true",
+                    help="do not also fly with the kernel's unbound work on the pinned CPU")
     ap.add_argument("--baseline", nargs="?", const=BASELINE, metavar="COMMIT",
                     help=f"measure COMMIT's harness beside this one (default {BASELINE[:8]})")
     ap.add_argument("--child", action="store_true",
@@ -216,7 +232,7 @@ def main(argv: list[str] | None = None) -> int:
     nav = None
     if args.nav:
         nav = DEFAULT_NAV.replace(str(ORTHONAV), str(Path(args.nav).resolve()), 1)
-    pin = "not pinned"
+    pin, cpu = "not pinned", None
     if not args.no_pin and hasattr(os, "sched_setaffinity"):
         cpu = min(os.sched_getaffinity(0))
         os.sched_setaffinity(0, {cpu})  # inherited by the navigator and the baseline's flights
@@ -232,8 +248,13 @@ def main(argv: list[str] | None = None) -> int:
         if args.baseline:
             (tmp / "baseline").mkdir()
             tree = export_tree(args.baseline, tmp / "baseline")
-        now, base = compare(args.scenario, args.runs, nav, tree, tmp)
-        for label, med in (("now", now), (f"baseline {args.baseline[:8]}" if tree else "", base)):
+        now, base, now_c, base_c = compare(args.scenario, args.runs, nav, tree, tmp,
+                                           confine=None if cpu is None or args.workqueue_anywhere
+                                           else (cpu,))
+        base_label = f"baseline {args.baseline[:8]}" if tree else ""
+        where = f"the kernel's unbound work on CPU {cpu} too"
+        for label, med in (("now", now), (base_label, base), (f"now, {where}", now_c),
+                           (f"{base_label}, {where}", base_c)):
             if med:
                 print(f"  median {label}: {med['sim']:.1f} s simulated, {med['wall']:.2f} s wall, "
                       f"speed {med['speed']:.1f}x (flight alone {med['drive']:.2f} s, "
@@ -242,6 +263,9 @@ def main(argv: list[str] | None = None) -> int:
                       f"simulated per CPU s; process {med['process_cpu']:.2f} s "
                       f"({med['sim'] / (med['process_cpu'] + med['nav_cpu']):.1f}x); "
                       f"load {_load()}", flush=True)
+        if cpu is not None and not args.workqueue_anywhere and not now_c:
+            print(f"  (the kernel's unbound work could not be confined: {ptyworkers.UNBOUND_CPUMASK} "
+                  "is not writable here)", flush=True)
         if not args.no_raycast:
             med, best = raycast_ms()
             print(f"raycast: 1081 beams x 200 walls + 10 pillars: median {med:.3f} ms, "

@@ -1,6 +1,9 @@
 """The kernel's pty workers raised for a real-time run (emulators/ptyworkers.py): only when asked,
 each put back as it was, and never a task that merely reuses a raised worker's pid. Whether
-raising them shortens a delivery is a benchmark (tools/bench_realtime.py, the `tuned` path)."""
+raising them shortens a delivery is a benchmark (tools/bench_realtime.py, the `tuned` path).
+The same work confined to a set of CPUs for a lockstep benchmark, the mask put back after
+(tools/bench_lockstep.py); here on a file standing in for the kernel's, which a test must not
+change."""
 
 from __future__ import annotations
 
@@ -107,3 +110,27 @@ def test_a_paced_run_raises_them_when_asked_and_its_end_restores_them(monkeypatc
         loop.close()
     assert set(policies(workers).values()) <= {os.SCHED_OTHER}
     assert emitter.pty_workers.workers == []
+
+
+@pytest.mark.parametrize(("cpus", "text"), [({0}, "1"), ({0, 1}, "3"), ({4}, "10"),
+                                            ({33}, "2,00000000"), ({0, 40}, "100,00000001")])
+def test_a_cpu_mask_is_written_as_the_kernel_reads_it(cpus, text):
+    assert ptyworkers.cpumask(cpus) == text
+
+
+def test_unbound_work_is_confined_while_the_block_runs_and_put_back_after(tmp_path):
+    mask = tmp_path / "cpumask"
+    mask.write_text("3\n")
+    with ptyworkers.unbound_work_on({0}, path=mask) as confined:
+        assert confined
+        assert mask.read_text() == "1"
+    assert mask.read_text() == "3"
+    with pytest.raises(RuntimeError), ptyworkers.unbound_work_on({1}, path=mask):
+        assert mask.read_text() == "2"
+        raise RuntimeError("a flight that fails")
+    assert mask.read_text() == "3"
+
+
+def test_where_the_mask_cannot_be_written_nothing_is_confined(tmp_path):
+    with ptyworkers.unbound_work_on({0}, path=tmp_path / "missing" / "cpumask") as confined:
+        assert not confined
