@@ -31,11 +31,13 @@ from pathlib import Path
 REPO_ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO_ROOT))  # run as a script from the checkout: `python tools/bench.py`
 
+import bench_doc  # noqa: E402
 import bench_lockstep  # noqa: E402
 import bench_realtime  # noqa: E402
 import numpy as np  # noqa: E402
 from bench_logs import real_recordings, section  # noqa: E402
 
+from emulators import ptyworkers  # noqa: E402
 from harness.fixtures import DEFAULT_NAV, REPO, find_scenario  # noqa: E402
 from harness.render import render_world  # noqa: E402
 from harness.run import RunOptions, RunResult, run_scenario  # noqa: E402
@@ -125,6 +127,9 @@ def lockstep_speed(tmp: Path) -> list[dict]:
             res = bench_lockstep.fly(name, None, tmp / f"ls-{name}")["result"]
             now = bench_lockstep.fly_process(REPO, name, nav)
             base = bench_lockstep.fly_process(tree, name, nav)
+            # Again with the kernel's pty deliveries on the same CPU: all of the flight on one core.
+            with ptyworkers.unbound_work_on({min(cpus)}) as confined:
+                one = bench_lockstep.fly_process(REPO, name, nav) if confined else None
             med, p99 = _cost_ms(res)
             rows.append({"scenario": name, "sim_s": res.sim_s, "wall_s": now["wall"],
                          "speed": res.sim_s / now["wall"], "cpu_s": now["cpu"],
@@ -133,6 +138,8 @@ def lockstep_speed(tmp: Path) -> list[dict]:
                          "base_wall_s": base["wall"], "base_speed": base["sim"] / base["wall"],
                          "base_cpu_s": base["cpu"], "base_nav_cpu_s": base["nav_cpu"],
                          "base_per_cpu": base["sim"] / (base["cpu"] + base["nav_cpu"]),
+                         "one_core_wall_s": one["wall"] if one else math.nan,
+                         "one_core_speed": one["sim"] / one["wall"] if one else math.nan,
                          "passed": res.passed and now["passed"] and base["passed"],
                          "cost_ms": med, "cost_p99_ms": p99})
             print(f"  lockstep {name:12s} {res.sim_s:6.1f} s simulated in {now['wall']:5.1f} s wall "
@@ -229,12 +236,15 @@ def main() -> int:
         f"Each fixture flown by this checkout and by the harness of commit "
         f"{bench_lockstep.BASELINE[:8]} (before the second round of lockstep speed-ups; its compiled kernels built; "
         "the same navigator binary), one after the other, each flight a process of its own, pinned to "
-        "one CPU with the navigator. Wall time is the whole run (set-up, flight, judge, report, PNG); "
+        "one CPU with the navigator; \"all on one core\": flown a third time with the kernel's unbound work "
+        "(which carries every pty's bytes) confined to that CPU too, where permitted. Wall time is the whole run (set-up, flight, judge, report, PNG); "
         "harness CPU is the run's (`run_scenario`), less the navigator's. Machine load (1-minute average) when this was written: {os.getloadavg()[0]:.1f}.",
         "",
         *_table(ls, [("scenario", "scenario", ""), ("simulated s", "sim_s", ".1f"),
                      ("wall s before", "base_wall_s", ".1f"), ("wall s", "wall_s", ".1f"),
                      ("speed x before", "base_speed", ".1f"), ("speed x", "speed", ".1f"),
+                     ("wall s, all on one core", "one_core_wall_s", ".1f"),
+                     ("speed x, all on one core", "one_core_speed", ".1f"),
                      ("harness CPU s before", "base_cpu_s", ".2f"), ("harness CPU s", "cpu_s", ".2f"),
                      ("navigator CPU s before", "base_nav_cpu_s", ".2f"), ("navigator CPU s", "nav_cpu_s", ".2f"),
                      ("simulated s per CPU s before", "base_per_cpu", ".1f"),
@@ -246,7 +256,7 @@ def main() -> int:
         *section(logs),
     ]
     out = REPO / "docs" / "BENCHMARKS.md"
-    out.write_text("\n".join(doc) + "\n")
+    bench_doc.write(bench_doc.split("\n".join(doc)), out)  # the written sections kept
     print(f"written: {out}")
     return 0
 

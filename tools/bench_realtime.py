@@ -44,6 +44,7 @@ REPO_ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO_ROOT))  # run as a script from the checkout
 sys.path.insert(0, str(REPO_ROOT / "tools"))
 
+import bench_doc  # noqa: E402
 import numpy as np  # noqa: E402
 from load import Load  # noqa: E402
 from pymavlink.dialects.v20 import common as mavlink  # noqa: E402
@@ -300,14 +301,7 @@ def section(results: tuple[list[dict], list[dict]], started: str) -> list[str]:
 
 def write_section(lines: list[str], doc: Path = REPO / "docs" / "BENCHMARKS.md") -> None:
     """Replace this benchmark's section of `doc` (from its heading to the next one)."""
-    text = doc.read_text().splitlines()
-    start = next((i for i, ln in enumerate(text) if ln.startswith("## The harness in real time")), None)
-    if start is None:
-        text += [""] + lines
-    else:
-        end = next((i for i in range(start + 1, len(text)) if text[i].startswith("## ")), len(text))
-        text[start:end] = lines + ([""] if end < len(text) else [])
-    doc.write_text("\n".join(text) + "\n")
+    bench_doc.replace_one(lines, doc)
 
 
 def main(argv: list[str]) -> int:
