@@ -114,6 +114,8 @@ class Recorder:
     def _channel(self, topic: str, encoding: str, schema: foxglove.Schema | None) -> object:
         # The context's own channel constructor: the SDK's public `Channel` gives every channel
         # a schema, and the raw links' bytes have none (schema id 0, as MCAP allows).
+        if self._finished:
+            return None  # nothing is written after `finish` (`_add`), nor a channel opened
         ch = self._ctx._create_channel(topic, message_encoding=encoding, schema=schema,
                                        metadata=None)
         self._channels[topic] = ch
@@ -296,6 +298,7 @@ def read_run(path: str | Path) -> RunRecord:
                 rec.faults.append((msg.log_time / 1e9, json.loads(msg.data)))
             elif topic == STAMPS:
                 rec.stamps = json.loads(msg.data)
+    rec.faults.sort(key=lambda f: f[0])  # time order, those at one instant as recorded
     for topic, rows in rec.poses.items():
         rec.poses[topic] = sorted(dict((r[0], r) for r in rows).values())  # time order, no repeats
     return rec

@@ -108,8 +108,12 @@ def test_nothing_is_written_after_finish_and_finish_twice_is_harmless(tmp_path):
     rec.raw("lidar_h", "tx", 0.0, b"kept")
     rec.finish()
     rec.raw("lidar_h", "tx", 1.0, b"dropped")
+    rec.raw("mavlink", "rx", 1.0, b"dropped on a link not seen before")
+    rec.pose(TRUTH, 1.0, "world", (1, 2, 3), (0, 0, 0))
     rec.finish()
-    assert [c.data for c in read_run(tmp_path / "run.mcap").raw] == [b"kept"]
+    back = read_run(tmp_path / "run.mcap")
+    assert [c.data for c in back.raw] == [b"kept"]
+    assert back.poses[TRUTH] == []
 
 
 def test_a_recording_that_cannot_be_written_names_its_path(tmp_path):
