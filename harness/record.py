@@ -36,6 +36,8 @@ from foxglove_schemas_protobuf.Vector3_pb2 import Vector3
 from mcap.reader import make_reader
 from mcap_protobuf.schema import build_file_descriptor_set
 
+from emulators.pixhawk.frames import euler_to_quat
+
 RAW_ENCODING = "application/octet-stream"
 # The topics a run writes (and `read_run` reads back).
 TRUTH = "/truth/pose"
@@ -70,16 +72,8 @@ def packed_doubles(field: int, values: np.ndarray) -> bytes:
     return _varint(field << 3 | 2) + _varint(len(data)) + data
 
 
-def _wxyz(roll: float, pitch: float, yaw: float) -> tuple[float, float, float, float]:
-    cr, sr = math.cos(roll / 2), math.sin(roll / 2)
-    cp, sp = math.cos(pitch / 2), math.sin(pitch / 2)
-    cy, sy = math.cos(yaw / 2), math.sin(yaw / 2)
-    return (cr * cp * cy + sr * sp * sy, sr * cp * cy - cr * sp * sy,
-            cr * sp * cy + sr * cp * sy, cr * cp * sy - sr * sp * cy)
-
-
 def _quat(roll: float, pitch: float, yaw: float) -> Quaternion:
-    w, x, y, z = _wxyz(roll, pitch, yaw)
+    w, x, y, z = euler_to_quat(roll, pitch, yaw)
     return Quaternion(w=w, x=x, y=y, z=z)
 
 
@@ -189,7 +183,7 @@ class Recorder:
         p = msg.pose.position
         p.x, p.y, p.z = xyz
         q = msg.pose.orientation
-        q.w, q.x, q.y, q.z = _wxyz(*rpy)
+        q.w, q.x, q.y, q.z = euler_to_quat(*rpy)
         msg.timestamp.FromNanoseconds(ns(t))
         self.proto(topic, t, msg)
 
@@ -200,7 +194,7 @@ class Recorder:
         p = msg.translation
         p.x, p.y, p.z = xyz
         q = msg.rotation
-        q.w, q.x, q.y, q.z = _wxyz(*rpy)
+        q.w, q.x, q.y, q.z = euler_to_quat(*rpy)
         msg.timestamp.FromNanoseconds(ns(t))
         self.proto("/tf", t, msg)
 
