@@ -29,6 +29,30 @@ fn run(args: &[&str]) -> (Option<i32>, String) {
     )
 }
 
+const SERIAL_NULL: &str = "serial:/dev/null:921600";
+
+/// A run's arguments: the horizontal scanner, the autopilot link and the mission given, the
+/// vertical scanner on /dev/null, then `extra`.
+fn devices<'a>(
+    lidar_h: &'a str,
+    mavlink: &'a str,
+    mission: &'a str,
+    extra: &[&'a str],
+) -> Vec<&'a str> {
+    let mut args = vec![
+        "--lidar-h",
+        lidar_h,
+        "--lidar-v",
+        "/dev/null",
+        "--mavlink",
+        mavlink,
+        "--mission",
+        mission,
+    ];
+    args.extend_from_slice(extra);
+    args
+}
+
 fn assert_one_line_naming(stderr: &str, needle: &str) {
     let lines: Vec<&str> = stderr.lines().collect();
     assert_eq!(lines.len(), 1, "stderr: {stderr:?}");
@@ -47,34 +71,19 @@ fn bad_rate_exits_2_naming_it() {
     let (_dir, mission) = scratch("rate.toml");
     std::fs::write(&mission, MISSION).unwrap();
     let m = mission.to_str().unwrap();
-    let (code, err) = run(&[
-        "--lidar-h",
-        "/dev/null",
-        "--lidar-v",
-        "/dev/null",
-        "--mavlink",
-        "serial:/dev/null:921600",
-        "--mission",
-        m,
-        "--rate",
-        "25",
-    ]);
+    let (code, err) = run(&devices("/dev/null", SERIAL_NULL, m, &["--rate", "25"]));
     assert_eq!(code, Some(2));
     assert_one_line_naming(&err, "--rate");
 }
 
 #[test]
 fn missing_mission_file_exits_2_naming_it() {
-    let (code, err) = run(&[
-        "--lidar-h",
+    let (code, err) = run(&devices(
         "/dev/null",
-        "--lidar-v",
-        "/dev/null",
-        "--mavlink",
-        "serial:/dev/null:921600",
-        "--mission",
+        SERIAL_NULL,
         "/nonexistent/mission.toml",
-    ]);
+        &[],
+    ));
     assert_eq!(code, Some(2));
     assert_one_line_naming(&err, "/nonexistent/mission.toml");
 }
@@ -84,16 +93,7 @@ fn bad_mission_key_exits_2_naming_it() {
     let (_dir, mission) = scratch("bad.toml");
     std::fs::write(&mission, MISSION.replace("hold_s", "hold_time")).unwrap();
     let m = mission.to_str().unwrap();
-    let (code, err) = run(&[
-        "--lidar-h",
-        "/dev/null",
-        "--lidar-v",
-        "/dev/null",
-        "--mavlink",
-        "serial:/dev/null:921600",
-        "--mission",
-        m,
-    ]);
+    let (code, err) = run(&devices("/dev/null", SERIAL_NULL, m, &[]));
     assert_eq!(code, Some(2));
     assert_one_line_naming(&err, "hold_time");
 }
@@ -103,28 +103,10 @@ fn bad_link_and_missing_device_exit_2() {
     let (_dir, mission) = scratch("ok.toml");
     std::fs::write(&mission, MISSION).unwrap();
     let m = mission.to_str().unwrap();
-    let (code, err) = run(&[
-        "--lidar-h",
-        "/dev/null",
-        "--lidar-v",
-        "/dev/null",
-        "--mavlink",
-        "udp:127.0.0.1",
-        "--mission",
-        m,
-    ]);
+    let (code, err) = run(&devices("/dev/null", "udp:127.0.0.1", m, &[]));
     assert_eq!(code, Some(2));
     assert_one_line_naming(&err, "--mavlink");
-    let (code, err) = run(&[
-        "--lidar-h",
-        "/nonexistent/ttyACM0",
-        "--lidar-v",
-        "/dev/null",
-        "--mavlink",
-        "serial:/dev/null:921600",
-        "--mission",
-        m,
-    ]);
+    let (code, err) = run(&devices("/nonexistent/ttyACM0", SERIAL_NULL, m, &[]));
     assert_eq!(code, Some(2));
     assert_one_line_naming(&err, "/nonexistent/ttyACM0");
 }

@@ -234,36 +234,41 @@ fn count_vpe(reader: &mut MavlinkReader<&[u8]>) -> usize {
     n
 }
 
-/// One lockstep run of `frames` horizontal scans; returns (MAVLink bytes out, trajectory).
-fn run_once(tag: &str, frames: usize) -> (Vec<u8>, String) {
-    let (h, v, mav) = (open_pty(), open_pty(), open_pty());
-    // Removed when it drops at the end of the run, whatever the outcome.
+/// orthonav on the scanners' and the autopilot's ptys with `mission` (TOML) written to a
+/// directory of its own, its trajectory to `out.tum` there, then `extra`: (the directory,
+/// removed when it drops at the end of the run whatever the outcome; the trajectory's path;
+/// the child, stderr piped).
+fn spawn_on(
+    tag: &str,
+    [h, v, mav]: [&Pty; 3],
+    mission: &str,
+    extra: &[&str],
+) -> (tempfile::TempDir, PathBuf, std::process::Child) {
     let dir = tempfile::Builder::new()
-        .prefix(&format!("orthonav-replay-{tag}-"))
+        .prefix(&format!("orthonav-{tag}-"))
         .tempdir()
         .unwrap();
-    let mission = dir.path().join("mission.toml");
-    std::fs::write(
-        &mission,
-        "takeoff_height_m = 1.0\nclimb_speed_mps = 0.5\nland_speed_mps = 0.3\n[[waypoint]]\n\
-         x = 1.0\ny = 0.0\nz = 1.0\nyaw_deg = 0.0\nspeed_mps = 0.5\nhold_s = 0.0\n",
-    )
-    .unwrap();
+    let mission_path = dir.path().join("mission.toml");
+    std::fs::write(&mission_path, mission).unwrap();
     let tum: PathBuf = dir.path().join("out.tum");
-    let mut child = Command::new(env!("CARGO_BIN_EXE_orthonav"))
+    let child = Command::new(env!("CARGO_BIN_EXE_orthonav"))
         .args(["--lidar-h", &h.slave_path, "--lidar-v", &v.slave_path])
         .arg("--mavlink")
         .arg(format!("serial:{}:921600", mav.slave_path))
         .arg("--mission")
-        .arg(&mission)
+        .arg(&mission_path)
         .arg("--trajectory-out")
         .arg(&tum)
-        .arg("--localize-only")
+        .args(extra)
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
+    (dir, tum, child)
+}
 
-    // Handshake.
+/// Answer both scanners' handshakes until both stream (10 s at most); what `mav` said
+/// meanwhile, if it is watched.
+fn handshake(h: &Pty, v: &Pty, mav: Option<&Pty>) -> Vec<u8> {
     let (mut lh, mut lv) = (Vec::new(), Vec::new());
     let (mut h_up, mut v_up) = (false, false);
     let mut out = Vec::new();
@@ -272,9 +277,25 @@ fn run_once(tag: &str, frames: usize) -> (Vec<u8>, String) {
         assert!(Instant::now() < deadline, "handshake did not complete");
         h_up |= serve(h.master, &mut lh, &UTM_PP);
         v_up |= serve(v.master, &mut lv, &URG_PP);
-        out.extend(read_some(mav.master));
+        if let Some(m) = mav {
+            out.extend(read_some(m.master));
+        }
         std::thread::sleep(Duration::from_millis(2));
     }
+    out
+}
+
+/// One lockstep run of `frames` horizontal scans; returns (MAVLink bytes out, trajectory).
+fn run_once(tag: &str, frames: usize) -> (Vec<u8>, String) {
+    let (h, v, mav) = (open_pty(), open_pty(), open_pty());
+    let (_dir, tum, mut child) = spawn_on(
+        &format!("replay-{tag}"),
+        [&h, &v, &mav],
+        "takeoff_height_m = 1.0\nclimb_speed_mps = 0.5\nland_speed_mps = 0.3\n[[waypoint]]\n\
+         x = 1.0\ny = 0.0\nz = 1.0\nyaw_deg = 0.0\nspeed_mps = 0.5\nhold_s = 0.0\n",
+        &["--localize-only"],
+    );
+    let mut out = handshake(&h, &v, Some(&mav));
     assert!(out.is_empty(), "nothing is sent before the first frame");
 
     let floor = floor_scan(1.0);
@@ -460,39 +481,14 @@ struct Flown {
 /// A whole mission in lockstep.
 fn fly_once(tag: &str) -> Flown {
     let (h, v, mav) = (open_pty(), open_pty_watched(true), open_pty_watched(true));
-    // Removed when it drops at the end of the run, whatever the outcome.
-    let dir = tempfile::Builder::new()
-        .prefix(&format!("orthonav-fly-{tag}-"))
-        .tempdir()
-        .unwrap();
-    let mission = dir.path().join("mission.toml");
-    std::fs::write(
-        &mission,
+    let (_dir, tum, mut child) = spawn_on(
+        &format!("fly-{tag}"),
+        [&h, &v, &mav],
         "takeoff_height_m = 1.0\nclimb_speed_mps = 0.5\nland_speed_mps = 0.5\n[[waypoint]]\n\
          x = 0.3\ny = 0.0\nz = 1.0\nyaw_deg = 0.0\nspeed_mps = 0.5\nhold_s = 0.0\n",
-    )
-    .unwrap();
-    let tum: PathBuf = dir.path().join("out.tum");
-    let mut child = Command::new(env!("CARGO_BIN_EXE_orthonav"))
-        .args(["--lidar-h", &h.slave_path, "--lidar-v", &v.slave_path])
-        .arg("--mavlink")
-        .arg(format!("serial:{}:921600", mav.slave_path))
-        .arg("--mission")
-        .arg(&mission)
-        .arg("--trajectory-out")
-        .arg(&tum)
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let (mut lh, mut lv) = (Vec::new(), Vec::new());
-    let (mut h_up, mut v_up) = (false, false);
-    let deadline = Instant::now() + Duration::from_secs(10);
-    while !(h_up && v_up) {
-        assert!(Instant::now() < deadline, "handshake did not complete");
-        h_up |= serve(h.master, &mut lh, &UTM_PP);
-        v_up |= serve(v.master, &mut lv, &URG_PP);
-        std::thread::sleep(Duration::from_millis(2));
-    }
+        &[],
+    );
+    handshake(&h, &v, None);
     let mut px4 = FakePx4 {
         armed: false,
         offboard: false,

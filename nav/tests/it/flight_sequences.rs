@@ -124,6 +124,19 @@ fn run(px4: &mut FakePx4, frames: usize) -> (Flight<FakeGuidance>, Vec<FlightOut
     (f, outs)
 }
 
+/// Step the flight on a level estimate at 40 Hz until it is taking off, the autopilot taking its
+/// commands; the time of the next step.
+fn to_takeoff<G: Guidance>(f: &mut Flight<G>, px4: &mut FakePx4) -> f64 {
+    let mut t = 0.0;
+    while f.phase() != Phase::Takeoff {
+        let o = f.step(t, Some(&est(0.0)), &px4.status);
+        px4.apply(o.command);
+        t += 0.025;
+        assert!(t < 10.0, "no take-off within 10 s");
+    }
+    t
+}
+
 #[test]
 fn full_mission_sequence() {
     let mut px4 = FakePx4::new();
@@ -217,13 +230,7 @@ fn unsteady_estimate_waits() {
 fn lost_scanner_in_the_air_holds_then_lands() {
     let mut px4 = FakePx4::new();
     let mut f = Flight::new(FlightConfig::default(), mission(), FakeGuidance::default());
-    let mut t = 0.0;
-    while f.phase() != Phase::Takeoff {
-        let o = f.step(t, Some(&est(0.0)), &px4.status);
-        px4.apply(o.command);
-        t += 0.025;
-        assert!(t < 10.0);
-    }
+    let mut t = to_takeoff(&mut f, &mut px4);
     // The scanner goes silent: steps come from the autopilot's clock only.
     let mut seen = Vec::new();
     for _ in 0..200 {
@@ -242,12 +249,7 @@ fn lost_scanner_in_the_air_holds_then_lands() {
 fn short_scanner_loss_resumes_the_flight() {
     let mut px4 = FakePx4::new();
     let mut f = Flight::new(FlightConfig::default(), mission(), FakeGuidance::default());
-    let mut t = 0.0;
-    while f.phase() != Phase::Takeoff {
-        let o = f.step(t, Some(&est(0.0)), &px4.status);
-        px4.apply(o.command);
-        t += 0.025;
-    }
+    let mut t = to_takeoff(&mut f, &mut px4);
     let takeoff_at = t;
     for _ in 0..5 {
         f.step(t, Some(&est(0.1)), &px4.status);
@@ -281,12 +283,7 @@ fn short_scanner_loss_resumes_the_flight() {
 fn autopilot_failsafe_out_of_offboard_lands_and_fails() {
     let mut px4 = FakePx4::new();
     let mut f = Flight::new(FlightConfig::default(), mission(), FakeGuidance::default());
-    let mut t = 0.0;
-    while f.phase() != Phase::Takeoff {
-        let o = f.step(t, Some(&est(0.0)), &px4.status);
-        px4.apply(o.command);
-        t += 0.025;
-    }
+    let mut t = to_takeoff(&mut f, &mut px4);
     // PX4 switches to AUTO.LAND (main mode 4) on its own.
     px4.status.main_mode = 4;
     let mut reports = Vec::new();
@@ -315,12 +312,7 @@ fn autopilot_failsafe_out_of_offboard_lands_and_fails() {
 fn disarm_in_flight_is_a_failure() {
     let mut px4 = FakePx4::new();
     let mut f = Flight::new(FlightConfig::default(), mission(), FakeGuidance::default());
-    let mut t = 0.0;
-    while f.phase() != Phase::Takeoff {
-        let o = f.step(t, Some(&est(0.0)), &px4.status);
-        px4.apply(o.command);
-        t += 0.025;
-    }
+    let t = to_takeoff(&mut f, &mut px4);
     px4.status.armed = false;
     let o = f.step(t, Some(&est(0.3)), &px4.status);
     assert_eq!(o.phase, Phase::Failed);
@@ -351,12 +343,7 @@ fn hold_brakes_on_the_dead_reckoned_estimate_while_the_scanner_is_silent() {
     }
     let mut px4 = FakePx4::new();
     let mut f = Flight::new(FlightConfig::default(), mission(), Damping);
-    let mut t = 0.0;
-    while f.phase() != Phase::Takeoff {
-        let o = f.step(t, Some(&est(0.0)), &px4.status);
-        px4.apply(o.command);
-        t += 0.025;
-    }
+    let mut t = to_takeoff(&mut f, &mut px4);
     for _ in 0..5 {
         f.step(t, Some(&est(0.5)), &px4.status);
         t += 0.025;
