@@ -32,17 +32,15 @@ import os
 import select
 import selectors
 import tty
-from collections import deque
 from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from emulators.outqueue import OutQueue
+
 if TYPE_CHECKING:
     from emulators.batch import OutputBatch
     from emulators.emitter import Emitter
-
-BITS_PER_BYTE = 10  # start bit, 8 data bits, stop bit
-PACED_BURST = 64  # bytes per burst on a paced link
 
 
 class PtyPort:
@@ -60,27 +58,23 @@ class PtyPort:
         tap: Callable[[str, bytes, float], None] | None = None,
     ) -> None:
         self.link = Path(link) if link is not None else None
-        self.out_limit = out_limit
-        self.baud = baud
         self.on_bytes = on_bytes
         self.on_connect = on_connect
         self.on_disconnect = on_disconnect
         self.tap = tap  # sees every byte each way: ("rx" | "tx", bytes, sim time)
         self._dropped = 0
-        self.tx_bytes = 0
+        self._tx_direct = 0  # written past the queue: in one batch write, or by the emitter
         self.rx_bytes = 0
         self.connects = 0
         self.plugs = 0  # ptys this port has had: more than one after a replug
         self.connects_this_plug = 0  # clients that opened the current pty
         self.connected = False
-        self._queue: deque[bytes] = deque()
-        self._queued = 0
+        self.out = OutQueue(out_limit, baud)
         # Deferred writes (data, sim time) while `batch` is set; see the module docstring.
         self.batch: OutputBatch | None = None
         self._pending: list[tuple[bytes, float]] = []
         # Realtime: writes go out at their wall instant from the emitter's thread (unpaced only).
         self.emitter: Emitter | None = None
-        self._paced_until = 0.0  # sim time when the line is free again (paced links)
         self._master: int | None = None
         self._poller: select.poll | None = None
         self._poller_fd: int | None = None
@@ -238,16 +232,15 @@ class PtyPort:
             return False
         if self.emitter is not None and not self.baud:
             return self._hand_over(self.emitter, data, now)
-        if self._queued + len(data) > self.out_limit:
+        if self.out.queued_bytes + len(data) > self.out_limit:
             self._dropped += len(data)
             return False
-        if self.batch is not None and not self.baud and not self._queue:
+        if self.batch is not None and not self.baud and not self.out:
             if not self._pending:
                 self.batch.add(self)
             self._pending.append((data, now))
             return True
-        self._queue.append(data)
-        self._queued += len(data)
+        self.out.keep(data)  # within the limit, checked above
         self._flush(now)
         return True
 
@@ -259,14 +252,13 @@ class PtyPort:
         assert self._master is not None
         emitter.submit(self, self._master, data, now)
         # Counted and recorded as sent at `now`, the instant the emitter writes them at.
-        self.tx_bytes += len(data)
+        self._tx_direct += len(data)
         if self.tap is not None:
             self.tap("tx", data, now)
         return True
 
     def _drop_queue(self) -> None:
-        self._queue.clear()
-        self._queued = 0
+        self.out.clear()
         self._pending.clear()
         if self.emitter is not None:
             self.emitter.discard(self)
@@ -289,7 +281,7 @@ class PtyPort:
             if e.errno not in (errno.EIO, errno.EAGAIN):
                 raise
             n = 0
-        self.tx_bytes += n
+        self._tx_direct += n
         if self.tap is not None and n:
             # One tap per run of writes at the same instant, up to what was written.
             start, t = 0, pending[0][1]
@@ -307,46 +299,30 @@ class PtyPort:
             off = 0
             for d, _ in pending:
                 if off + len(d) > n:
-                    rest = d[max(0, n - off):]
-                    self._queue.append(rest)
-                    self._queued += len(rest)
+                    self.out.keep(d[max(0, n - off):])
                 off += len(d)
 
     @property
+    def baud(self) -> int | None:
+        return self.out.baud
+
+    @property
+    def out_limit(self) -> int:
+        return self.out.limit
+
+    @property
+    def tx_bytes(self) -> int:
+        return self._tx_direct + self.out.tx_bytes
+
+    @property
     def queued_bytes(self) -> int:
-        return self._queued + (self.emitter.pending_bytes(self) if self.emitter is not None else 0)
+        return self.out.queued_bytes + (self.emitter.pending_bytes(self) if self.emitter is not None else 0)
 
     def _flush(self, now: float) -> None:
         if self._master is None:
             return
-        while self._queue:
-            chunk = self._queue[0]
-            if self.baud:
-                # Paced: one burst of at most PACED_BURST bytes, then the line is busy for as long
-                # as those bytes take at 10 bits per byte.
-                if now < self._paced_until:
-                    return
-                chunk = chunk[:PACED_BURST]
-            try:
-                n = os.write(self._master, chunk)
-            except BlockingIOError:
-                return
-            except OSError as e:
-                if e.errno in (errno.EIO, errno.EAGAIN):
-                    return
-                raise
-            if self.tap is not None:
-                self.tap("tx", chunk[:n], now)
-            self.tx_bytes += n
-            self._queued -= n
-            if self.baud:
-                self._paced_until = now + n * BITS_PER_BYTE / self.baud
-            if n < len(self._queue[0]):
-                self._queue[0] = self._queue[0][n:]
-                if not self.baud:
-                    return
-            else:
-                self._queue.popleft()
+        master = self._master
+        self.out.flush(lambda chunk: os.write(master, chunk), now, self.tap)
 
     def _read_available(self, now: float) -> None:
         if self._master is None:
@@ -372,9 +348,7 @@ class PtyPort:
 
     def next_event_time(self) -> float | None:
         """When a paced queue can send more; None when nothing waits on simulated time."""
-        if self._queue and self.baud:
-            return self._paced_until
-        return None
+        return self.out.next_event_time()
 
     def advance(self, now: float) -> None:
         self._flush(now)
@@ -385,7 +359,7 @@ class PtyPort:
         if self._master is None or not self.connected:
             return []
         events = selectors.EVENT_READ
-        if self._queue and not self.baud:
+        if self.out.wants_write_event:
             events |= selectors.EVENT_WRITE
         return [(self._master, events)]
 

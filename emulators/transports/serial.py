@@ -23,7 +23,8 @@ from collections.abc import Callable
 
 import serial
 
-from emulators.transports.queue import OutQueue, QueuedPort, Tap
+from emulators.outqueue import OutQueue, Tap
+from emulators.transports.queue import QueuedPort
 
 REOPEN_S = 0.2  # simulated seconds between attempts to reopen a failed line
 OPEN_BAUD = 115200  # set on the line when no rate is given (a gadget port ignores it)

@@ -24,7 +24,8 @@ import select
 import socket
 from collections.abc import Callable
 
-from emulators.transports.queue import OutQueue, QueuedPort, Tap
+from emulators.outqueue import OutQueue, Tap
+from emulators.transports.queue import QueuedPort
 
 DEFAULT_PORT = 10940  # Hokuyo's SCIP port on the Ethernet models
 SECOND_POLICIES = ("takeover", "wait")

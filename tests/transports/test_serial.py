@@ -13,8 +13,8 @@ import tty
 import pytest
 from transport_helpers import Bench
 
+from emulators.outqueue import BITS_PER_BYTE
 from emulators.scip.codec import parse_reply
-from emulators.transports.queue import BITS_PER_BYTE
 
 
 @pytest.fixture
