@@ -156,7 +156,11 @@ def criterion() -> str:
     r = subprocess.run(["cargo", "bench", "--locked", "--features", "bench", "--bench", "localize"],
                        cwd=REPO / "nav", capture_output=True, text=True)
     m = re.findall(r"time:\s+\[([^\]]+)\]", r.stdout)
-    return m[0] if m else f"(criterion did not report: {r.stderr[-300:]})"
+    if len(m) < 2:
+        return f"(criterion did not report both: {r.stderr[-300:]})"
+    # The bench's two functions, in order: with the autopilot's yaw rate (a flight's frame), and
+    # laser only (every point aligned with the keyframe's surfaces).
+    return f"with the yaw rate {m[0]}; laser only {m[1]}"
 
 
 def _table(rows: list[dict], cols: list[tuple[str, str, str]]) -> list[str]:
@@ -238,7 +242,7 @@ def main() -> int:
         "the same navigator binary), one after the other, each flight a process of its own, pinned to "
         "one CPU with the navigator; \"all on one core\": flown a third time with the kernel's unbound work "
         "(which carries every pty's bytes) confined to that CPU too, where permitted. Wall time is the whole run (set-up, flight, judge, report, PNG); "
-        "harness CPU is the run's (`run_scenario`), less the navigator's. Machine load (1-minute average) when this was written: {os.getloadavg()[0]:.1f}.",
+        f"harness CPU is the run's (`run_scenario`), less the navigator's. Machine load (1-minute average) when this was written: {os.getloadavg()[0]:.1f}.",
         "",
         *_table(ls, [("scenario", "scenario", ""), ("simulated s", "sim_s", ".1f"),
                      ("wall s before", "base_wall_s", ".1f"), ("wall s", "wall_s", ".1f"),
