@@ -48,8 +48,8 @@ class OutQueue:
         return True
 
     def keep(self, data: bytes) -> None:
-        """Bytes already taken (the rest of a partial write) back at the end of the queue,
-        whatever the limit."""
+        """Bytes at the end of the queue whatever the limit: the rest of a partial write, or
+        bytes the caller has held against the limit itself (the pty counts its drops apart)."""
         self._queue.append(data)
         self._queued += len(data)
 
