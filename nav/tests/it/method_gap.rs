@@ -2,14 +2,11 @@
 //! dead-reckoned through the gap on the attitude stream and re-acquired around that
 //! prediction, never at the pose where the scans stopped nor on a jamb one niche away.
 
+use crate::common::{G, URG_NOISE, UTM_NOISE};
 use orthonav::config::Config;
 use orthonav::localizer::{Attitude, Localizer};
 use orthonav::scan::synth::{Pose, World};
 use orthonav::scan::ScanGeometry;
-
-const G: f64 = 9.80665;
-const UTM_NOISE: f64 = 0.03;
-const URG_NOISE: f64 = 0.02;
 
 /// The fixture's corridor: 30 m x 2.4 m, door niches 0.9 m wide and 0.15 m deep (their jambs
 /// are the only features along the axis besides the end walls).

@@ -1,6 +1,7 @@
 //! The localizer end to end on synthetic scans of an office (docs/METHOD.md section 5 steps 1-8):
 //! heading and displacement recovered over a sequence of poses, in the contract's map frame.
 
+use crate::common::{URG_NOISE, UTM_NOISE};
 use orthonav::config::{Config, TranslationMode};
 use orthonav::localizer::{Attitude, Localizer};
 use orthonav::modop::{paper_mod, wrap_pi};
@@ -8,9 +9,6 @@ use orthonav::scan::synth::{Pose, World};
 use orthonav::scan::ScanGeometry;
 
 const DT: f64 = 0.025;
-/// Range noise as the emulators give it: UTM-30LX 30 mm (data sheet), URG-04LX 10 mm + 1 %.
-const UTM_NOISE: f64 = 0.03;
-const URG_NOISE: f64 = 0.02;
 
 /// A smooth 8 s path through the office: 5 m along x, a sway in y, yaw swinging +-0.4 rad
 /// around the start heading, tilting as if accelerating.

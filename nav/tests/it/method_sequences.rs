@@ -1,15 +1,12 @@
 //! Longer synthetic sequences (docs/METHOD.md section 5 steps 4 and 7): keyframes against drift,
 //! a corridor's unobserved axis, the alpha/2 rotation limit and the gyro prediction.
 
+use crate::common::{URG_NOISE, UTM_NOISE};
 use orthonav::config::Config;
 use orthonav::localizer::{Attitude, Estimate, Localizer};
 use orthonav::modop::wrap_pi;
 use orthonav::scan::synth::{Pose, World};
 use orthonav::scan::ScanGeometry;
-
-/// Range noise as the emulators give it: UTM-30LX 30 mm (data sheet), URG-04LX 10 mm + 1 %.
-const UTM_NOISE: f64 = 0.03;
-const URG_NOISE: f64 = 0.02;
 
 fn run(
     cfg: &Config,

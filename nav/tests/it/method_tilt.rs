@@ -3,6 +3,7 @@
 //! far end wall of a corridor drops out of view while the vehicle accelerates, and a row of
 //! tables hides the floor from the vertical scanner.
 
+use crate::common::{G, URG_NOISE, UTM_NOISE};
 use orthonav::config::{Config, HeadingWeight};
 use orthonav::heading::HeadingTracker;
 use orthonav::height::HeightEstimator;
@@ -11,10 +12,6 @@ use orthonav::localizer::{Attitude, Localizer};
 use orthonav::scan::synth::{Pose, Table, World};
 use orthonav::scan::ScanGeometry;
 use std::f64::consts::FRAC_PI_2;
-
-const G: f64 = 9.80665;
-const UTM_NOISE: f64 = 0.03;
-const URG_NOISE: f64 = 0.02;
 
 /// A 30 m x 2.4 m corridor, 2.6 m high.
 fn corridor() -> World {
